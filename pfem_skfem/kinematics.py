@@ -1,0 +1,139 @@
+"""P1-triangle kinematics and the explicit scheme's element kernels.
+
+Everything a displacement-gradient quantity needs on linear triangles is constant per element, so the
+hot loop of the explicit scheme reduces to a handful of per-element kernels: shape-function gradients
+on the current positions, the relative deformation gradient of a step, and the scatter of the
+internal force, the volumetric pressure load and the thermal loads to the nodes.
+
+Each kernel here is a compiled (numba) fast path of an operator whose *definition* is a scikit-fem
+form in :mod:`pfem_skfem.forms`; ``tests/test_kinematics.py`` proves each equals its form to
+round-off on a distorted mesh.
+
+Array conventions (docs/ARCHITECTURE.md): positions ``x`` (nnodes, 2) in mm, triangles ``t``
+(nelem, 3) counter-clockwise, symmetric tensors (nelem, 4) as [xx, yy, xy, zz].
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+__all__ = [
+    "element_gradients",
+    "relative_deformation_gradient",
+    "internal_force",
+    "nodal_scalar_load",
+    "conduction_product",
+    "signed_areas",
+]
+
+
+@numba.njit(cache=True)
+def _grad_one(x0, y0, x1, y1, x2, y2):
+    """Gradients of the three P1 shape functions and the signed area of one triangle."""
+    two_a = (x1 - x0) * (y2 - y0) - (x2 - x0) * (y1 - y0)
+    inv = 1.0 / two_a
+    # dN_i/dx = (y_j - y_k) / 2A, dN_i/dy = (x_k - x_j) / 2A for (i, j, k) cyclic
+    g = np.empty((3, 2))
+    g[0, 0] = (y1 - y2) * inv
+    g[0, 1] = (x2 - x1) * inv
+    g[1, 0] = (y2 - y0) * inv
+    g[1, 1] = (x0 - x2) * inv
+    g[2, 0] = (y0 - y1) * inv
+    g[2, 1] = (x1 - x0) * inv
+    return g, 0.5 * two_a
+
+
+@numba.njit(cache=True)
+def signed_areas(x, t):
+    """Signed areas (mm²) of the triangles ``t`` at positions ``x``; negative = inverted."""
+    ne = t.shape[0]
+    out = np.empty(ne)
+    for e in range(ne):
+        a, b, c = t[e, 0], t[e, 1], t[e, 2]
+        out[e] = 0.5 * ((x[b, 0] - x[a, 0]) * (x[c, 1] - x[a, 1])
+                        - (x[c, 0] - x[a, 0]) * (x[b, 1] - x[a, 1]))
+    return out
+
+
+@numba.njit(cache=True)
+def element_gradients(x, t):
+    """Shape-function gradients ∂N_a/∂x (nelem, 3, 2) in 1/mm and signed areas (nelem,) in mm²."""
+    ne = t.shape[0]
+    grads = np.empty((ne, 3, 2))
+    areas = np.empty(ne)
+    for e in range(ne):
+        a, b, c = t[e, 0], t[e, 1], t[e, 2]
+        g, area = _grad_one(x[a, 0], x[a, 1], x[b, 0], x[b, 1], x[c, 0], x[c, 1])
+        grads[e] = g
+        areas[e] = area
+    return grads, areas
+
+
+@numba.njit(cache=True)
+def relative_deformation_gradient(grads_n, x_new, t):
+    """Relative deformation gradient f = ∂x_{n+1}/∂x_n per element, shape (nelem, 2, 2).
+
+    ``grads_n`` are the shape-function gradients on the configuration x_n; for P1 the map is affine
+    per element, so f_ij = Σ_a x_{n+1, a i} ∂N_a/∂x_{n, j} exactly.
+    """
+    ne = t.shape[0]
+    f = np.zeros((ne, 2, 2))
+    for e in range(ne):
+        for a in range(3):
+            node = t[e, a]
+            for i in range(2):
+                for j in range(2):
+                    f[e, i, j] += x_new[node, i] * grads_n[e, a, j]
+    return f
+
+
+@numba.njit(cache=True)
+def internal_force(grads, areas, t, sigma, nnodes):
+    """Internal force P_u = ∫ σ : ∇ˢw dv (N), shape (nnodes, 2).
+
+    ``grads``/``areas`` are on the current configuration; ``sigma`` (nelem, 4) Cauchy stress in MPa,
+    constant per element (one-point rule is exact for P1). Same operator as
+    :func:`pfem_skfem.forms.internal_force`.
+    """
+    out = np.zeros((nnodes, 2))
+    for e in range(t.shape[0]):
+        sxx, syy, sxy = sigma[e, 0], sigma[e, 1], sigma[e, 2]
+        area = areas[e]
+        for a in range(3):
+            gx, gy = grads[e, a, 0], grads[e, a, 1]
+            node = t[e, a]
+            out[node, 0] += area * (sxx * gx + sxy * gy)
+            out[node, 1] += area * (sxy * gx + syy * gy)
+    return out
+
+
+@numba.njit(cache=True)
+def nodal_scalar_load(areas, t, density, nnodes):
+    """∫ N_a s dv for a per-element constant ``density`` s: each vertex takes area·s/3."""
+    out = np.zeros(nnodes)
+    for e in range(t.shape[0]):
+        share = areas[e] * density[e] / 3.0
+        for a in range(3):
+            out[t[e, a]] += share
+    return out
+
+
+@numba.njit(cache=True)
+def conduction_product(grads, areas, t, conductivity, temperature):
+    """K_θ θ = ∫ k ∇N_a · ∇θ dv (N·mm/s per node, i.e. mW), shape (nnodes,).
+
+    Matrix-free product with the conductivity form of :mod:`pfem_skfem.forms` (Eq. 54), used by the
+    forward-Euler thermal step (Eq. 75).
+    """
+    out = np.zeros(temperature.shape[0])
+    for e in range(t.shape[0]):
+        gx = 0.0
+        gy = 0.0
+        for a in range(3):
+            gx += temperature[t[e, a]] * grads[e, a, 0]
+            gy += temperature[t[e, a]] * grads[e, a, 1]
+        scale = conductivity * areas[e]
+        for a in range(3):
+            out[t[e, a]] += scale * (grads[e, a, 0] * gx + grads[e, a, 1] * gy)
+    return out
