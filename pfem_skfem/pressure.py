@@ -1,0 +1,61 @@
+"""The pressure equation of the mixed formulation, stabilized by the Polynomial Pressure Projection.
+
+Paper Eqs. 21–24 and 47/74; Dohrmann & Bochev (2004). For nodal P1 pressure p and test q,
+
+    ∫ q (p/κ − ln J / J) dV₀ + (α/G) ∫ (q p − q̃ p̃) dV₀ = 0,   dV₀ = dv/J,
+
+i.e. (M_p + M_stab) p = F_vol(J). Both matrices are integrated over dV₀, which does not change
+between remeshes for P1 triangles, so the matrix is assembled (with the scikit-fem forms of
+:mod:`pfem_skfem.forms`) and factorized once per mesh; each explicit step only rebuilds the
+right-hand side F_vol (a scatter of area/3 · ln J/J, see :func:`volumetric_load`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse.linalg as spla
+from skfem import MeshTri
+
+from . import forms, kinematics
+
+__all__ = ["PressureProjection", "pressure_matrix", "volumetric_load"]
+
+
+def _mesh(x: np.ndarray, t: np.ndarray) -> MeshTri:
+    return MeshTri(np.ascontiguousarray(x.T), np.ascontiguousarray(t.T), sort_t=False)
+
+
+def pressure_matrix(x: np.ndarray, t: np.ndarray, J: np.ndarray, kappa: float, G: float,
+                    alpha: float = 1.0):
+    """M_p + M_stab (mm²/MPa) on the mesh at positions ``x`` with total volume ratio ``J`` per element."""
+    bases = forms.build_bases(_mesh(x, t))
+    return (forms.pressure_mass(bases, kappa, J=J)
+            + forms.stabilization_matrix(bases, G, J=J, alpha=alpha)).tocsc()
+
+
+def volumetric_load(dV0: np.ndarray, t: np.ndarray, J: np.ndarray, nnodes: int) -> np.ndarray:
+    """F_vol = ∫ N (ln J / J) dV₀ (mm²), the fast path of :func:`pfem_skfem.forms.volumetric_force`."""
+    return kinematics.nodal_scalar_load(dV0, t, np.log(J) / J, nnodes)
+
+
+class PressureProjection:
+    """Factorized (M_p + M_stab) of one mesh and the per-step pressure solve (Eq. 74).
+
+    A sparse LU of the ≈5,700-node PPP matrix costs a few ms once per mesh; each solve is a pair of
+    triangular solves (≈0.1–0.3 ms), cheaper than a warm-started CG to round-off
+    (``benchmarks/bench_integrators.py`` measures both).
+    """
+
+    def __init__(self, problem, state, dV0: np.ndarray):
+        t = problem.triangles
+        mat = problem.material
+        self.t = t
+        self.dV0 = dV0
+        self.nnodes = state.x.shape[0]
+        self.matrix = pressure_matrix(state.x, t, state.material.J, mat.kappa, mat.mu,
+                                      problem.stabilization_alpha)
+        self.lu = spla.splu(self.matrix)
+
+    def solve(self, J: np.ndarray) -> np.ndarray:
+        """Nodal pressure (MPa, positive in tension) for the element volume ratios ``J``."""
+        return self.lu.solve(volumetric_load(self.dV0, self.t, J, self.nnodes))

@@ -1,0 +1,103 @@
+"""The numba kernels of the explicit hot path equal the scikit-fem forms (their definition).
+
+Every comparison is on a distorted unstructured-looking mesh, deformed by a non-affine map, with
+random per-element data, to round-off (rtol 1e-12 of the largest entry).
+"""
+
+import numpy as np
+import pytest
+from skfem import MeshTri
+
+from pfem_skfem import forms, kinematics, meshes
+from pfem_skfem.pressure import volumetric_load
+
+RTOL = 1e-12
+
+
+@pytest.fixture(scope="module")
+def distorted():
+    p, t = meshes.rectangle(2.0, 1.0, 8, 5, diagonal="alternate")
+    X = meshes.distort(p, 0.06, seed=3)
+    # a non-affine, finite deformation of the reference
+    x = X + np.column_stack([0.1 * X[:, 1] ** 2 + 0.05 * X[:, 0], -0.08 * X[:, 0] * X[:, 1]])
+    rng = np.random.default_rng(7)
+    return X, x, t, rng
+
+
+def _close(a, b):
+    scale = np.max(np.abs(b))
+    assert np.max(np.abs(a - b)) <= RTOL * scale
+
+
+def _mesh(x, t):
+    return MeshTri(x.T.copy(), t.T.copy(), sort_t=False)
+
+
+def test_gradients_and_areas(distorted):
+    X, x, t, _ = distorted
+    grads, areas = kinematics.element_gradients(x, t)
+    # P1 gradients sum to zero and reproduce ∇x = I
+    np.testing.assert_allclose(grads.sum(axis=1), 0.0, atol=1e-12)
+    ident = np.einsum("eai,eaj->eij", x[t], grads)
+    np.testing.assert_allclose(ident, np.broadcast_to(np.eye(2), ident.shape), atol=1e-12)
+    mesh = _mesh(x, t)
+    from skfem import Basis, ElementTriP0
+    b0 = Basis(mesh, ElementTriP0())
+    _close(areas, b0.dx.sum(axis=1))
+    assert np.all(areas > 0)
+
+
+def test_relative_deformation_gradient_is_exact_for_affine_maps(distorted):
+    X, _, t, rng = distorted
+    A = np.array([[1.2, 0.3], [-0.1, 0.9]])
+    c = np.array([0.4, -0.2])
+    x = X @ A.T + c
+    grads, _ = kinematics.element_gradients(X, t)
+    f = kinematics.relative_deformation_gradient(grads, x, t)
+    np.testing.assert_allclose(f, np.broadcast_to(A, f.shape), atol=1e-13)
+
+
+def test_internal_force_equals_form(distorted):
+    X, x, t, rng = distorted
+    sigma = rng.normal(scale=300.0, size=(t.shape[0], 4))
+    grads, areas = kinematics.element_gradients(x, t)
+    fast = kinematics.internal_force(grads, areas, t, sigma, x.shape[0]).reshape(-1)
+    # the form on the reference mesh with F, which is also the form on the deformed mesh
+    bases = forms.build_bases(_mesh(X, t))
+    F = kinematics.relative_deformation_gradient(kinematics.element_gradients(X, t)[0], x, t)
+    _close(fast, forms.internal_force(bases, sigma, F=F))
+    _close(fast, forms.internal_force(forms.build_bases(_mesh(x, t)), sigma))
+
+
+def test_volumetric_load_equals_form(distorted):
+    X, x, t, rng = distorted
+    J = rng.uniform(0.95, 1.05, size=t.shape[0])
+    _, areas = kinematics.element_gradients(x, t)
+    dV0 = areas / J
+    fast = volumetric_load(dV0, t, J, x.shape[0])
+    _close(fast, forms.volumetric_force(forms.build_bases(_mesh(x, t)), J))
+
+
+def test_heat_source_and_capacity_equal_forms(distorted):
+    X, x, t, rng = distorted
+    r = rng.uniform(0.0, 1e6, size=t.shape[0])
+    _, areas = kinematics.element_gradients(x, t)
+    bases = forms.build_bases(_mesh(x, t))
+    _close(kinematics.nodal_scalar_load(areas, t, r, x.shape[0]), forms.heat_source(bases, r))
+    _close(kinematics.nodal_scalar_load(areas, t, np.full(t.shape[0], 4.02), x.shape[0]),
+           forms.lumped_heat_capacity(bases, 4.02))
+
+
+def test_conduction_product_equals_form(distorted):
+    X, x, t, rng = distorted
+    T = rng.uniform(293.0, 900.0, size=x.shape[0])
+    grads, areas = kinematics.element_gradients(x, t)
+    fast = kinematics.conduction_product(grads, areas, t, 50.0, T)
+    _close(fast, forms.conductivity(forms.build_bases(_mesh(x, t)), 50.0) @ T)
+
+
+def test_signed_areas_detect_inversion(distorted):
+    X, _, t, _ = distorted
+    flipped = t[:, [0, 2, 1]]
+    assert np.all(kinematics.signed_areas(X, t) > 0)
+    assert np.all(kinematics.signed_areas(X, flipped) < 0)
