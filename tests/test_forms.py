@@ -6,6 +6,8 @@ projection identity of the PPP stabilization, the F-mapping of every form, and i
 
 import numpy as np
 import pytest
+from scipy.sparse import coo_matrix, diags
+from scipy.sparse.linalg import spsolve
 from scipy.spatial import Delaunay
 from skfem import MeshTri, asm
 
@@ -125,7 +127,6 @@ def test_patch_mixed_pressure_homogeneous_J():
     Mp = forms.pressure_mass(bases, kappa, J, F)
     Ms = forms.stabilization_matrix(bases, G, J, F)
     fv = forms.volumetric_force(bases, J, F)
-    from scipy.sparse.linalg import spsolve
     p = spsolve((Mp + Ms).tocsc(), fv)
     exact = kappa * np.log(J) / J
     assert np.abs(p - exact).max() < 1e-12 * abs(exact)
@@ -235,11 +236,10 @@ def test_one_point_rule_is_p0_projection():
         qm = (np.asarray(bases.s.interpolate(q)) * dx).sum(axis=1) / area
         assert np.isclose(q @ (M1 @ p), np.sum(coef / J * qm * pm * area), rtol=1e-13)
     # and as a matrix: Pᵀ diag(coef·area/J) P with P the (nelem, nnodes) mean operator (1/3)
-    from scipy.sparse import coo_matrix, diags
     P = coo_matrix((np.full(3 * ne, 1 / 3), (np.repeat(np.arange(ne), 3), mesh.t.T.ravel())),
                    shape=(ne, nn)).tocsr()
     Mt = P.T @ diags(coef * area / J) @ P
-    assert np.abs((M1 - Mt).toarray()).max() < 1e-15 * np.abs(Mt.toarray()).max() * 10
+    assert np.abs((M1 - Mt).toarray()).max() < 1e-14 * np.abs(Mt.toarray()).max()
     # M_stab is symmetric positive semi-definite with the constants in its kernel
     Ms = forms.stabilization_matrix(bases, G=0.375, J=J).toarray()
     ev = np.linalg.eigvalsh(Ms)

@@ -16,4 +16,5 @@ def test_tutorial_runs(script, tmp_path):
                PYVISTA_OFF_SCREEN="true", PFEM_TUTORIAL_OUT=str(tmp_path))
     proc = subprocess.run([sys.executable, str(script)], cwd=tmp_path, env=env,
                           capture_output=True, text=True, timeout=600)
-    assert proc.returncode == 0, f"{script.name} failed:\n{proc.stdout[-2000:]}\n{proc.stderr[-4000:]}"
+    assert proc.returncode == 0, (
+        f"{script.name} failed:\n{proc.stdout[-2000:]}\n{proc.stderr[-4000:]}")
