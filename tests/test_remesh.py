@@ -1,0 +1,336 @@
+"""PFEM remeshing: boundary tracking, constrained Delaunay, insertion/removal, transfer, cadence.
+
+The reference domain is chip-like: a rectangular workpiece with a chip arm rising from its top and
+curling back over it, leaving an open gap (and the "eye" of the curl) between chip and workpiece.
+"""
+
+import logging
+
+import numpy as np
+import pytest
+from numpy.testing import assert_array_equal
+from scipy.spatial import cKDTree
+
+from pfem_skfem.boundary import (boundary_loops, boundary_nodes, boundary_segments,
+                                 element_areas, element_quality, polygon_area)
+from pfem_skfem.remesh import (DEFAULT_H_MIN, RemeshCadence, RemeshError, constrained_delaunay,
+                               critical_distance, lumped_mass, mesh_polygon, remesh)
+
+H = 0.02          # particle spacing of the test domain, mm
+CURL_CENTRE = np.array([0.5, 0.45])
+R_IN, R_OUT = 0.12, 0.2
+
+
+def chip_polygon(ds=H):
+    """Counter-clockwise outline: workpiece [0,1]x[0,0.3], arm at x in [0.62,0.7], curl 0..200°."""
+    th_end = np.deg2rad(200.0)
+    tho = np.linspace(0.0, th_end, int(np.ceil(R_OUT * th_end / ds)) + 1)
+    thi = np.linspace(th_end, 0.0, int(np.ceil(R_IN * th_end / ds)) + 1)
+    outer = CURL_CENTRE[:, None] + R_OUT * np.stack([np.cos(tho), np.sin(tho)])
+    inner = CURL_CENTRE[:, None] + R_IN * np.stack([np.cos(thi), np.sin(thi)])
+    return np.hstack([[[0, 1, 1, 0.7], [0, 0, 0.3, 0.3]], outer, inner, [[0.62, 0], [0.3, 0.3]]])
+
+
+def in_gap(c):
+    """Centroids (2, m) that lie in the exterior between chip and workpiece."""
+    eye = np.hypot(c[0] - CURL_CENTRE[0], c[1] - CURL_CENTRE[1]) < 0.98 * R_IN
+    under = (c[0] > 0.0) & (c[0] < 0.61) & (c[1] > 0.302) & (c[1] < 0.375)
+    return eye | under
+
+
+@pytest.fixture(scope="module")
+def chip():
+    v = chip_polygon()
+    p, t, s = mesh_polygon(v, max_area=0.5 * H ** 2)
+    return v, p, t, s
+
+
+def perturbed(p, s, amp, seed):
+    rng = np.random.default_rng(seed)
+    x = p.copy()
+    inner = ~boundary_nodes(s, p.shape[1])
+    x[:, inner] += amp * rng.uniform(-1, 1, (2, inner.sum()))
+    return x
+
+
+def polygon_reference_area(v):
+    n = v.shape[1]
+    return polygon_area(v, np.stack([np.arange(n), np.roll(np.arange(n), -1)]))
+
+
+def test_boundary_segments_orientation(chip):
+    v, p, t, s = chip
+    assert polygon_area(p, s) > 0                       # counter-clockwise: domain on the left
+    assert len(boundary_loops(s)) == 1                  # one closed chain
+    assert polygon_area(p, s) == pytest.approx(polygon_reference_area(v), rel=1e-13)
+
+
+def test_critical_distance():
+    assert critical_distance(0.1, 0.025) == pytest.approx(np.pi * 0.025 / 40)
+    assert critical_distance(0.5, 0.0) == pytest.approx(0.005)
+    assert DEFAULT_H_MIN == 0.004
+
+
+def test_curled_chip_area_and_gap(chip):
+    """Insertion + interior removal on a perturbed curled chip: area to round-off, gap unmeshed."""
+    v, p, t, s = chip
+    x = perturbed(p, s, 0.2 * H, seed=1)
+    assert element_areas(x, t).min() > 0
+    rng = np.random.default_rng(2)
+    pp = rng.random(t.shape[1])
+    r = remesh(x, s, {}, {}, t, h_min=0.5 * H, refine_tol=0.8, plastic_power=pp,
+               keep_boundary=True)
+    rec = r.record
+    assert rec.n_inserted > 10 and rec.n_removed_interior > 10
+    area = element_areas(r.points, r.triangles)
+    assert area.min() > 0
+    assert abs(rec.rel_area_change) < 1e-12
+    assert area.sum() == pytest.approx(polygon_reference_area(v), rel=1e-12)
+    assert np.all(np.bincount(r.triangles.ravel(), minlength=r.points.shape[1]) > 0)
+    centroids = r.points[:, r.triangles].mean(axis=1)
+    assert not np.any(in_gap(centroids))
+    assert r.mesh.t.shape == r.triangles.shape and np.all(r.mesh.t == r.triangles)
+
+
+def test_removal_respects_h_min(chip):
+    v, p, t, s = chip
+    x = perturbed(p, s, 0.1 * H, seed=3)
+    h_min = 0.8 * H
+    r = remesh(x, s, {}, {}, t, h_min=h_min, plastic_power=np.ones(t.shape[1]), refine_tol=0.5)
+    pairs = cKDTree(r.points.T).query_pairs(h_min * (1 - 1e-12), output_type="ndarray")
+    # only boundary particles that had to stay (corners, curved stretches) may remain closer
+    assert np.all(r.boundary[pairs])
+    assert len(boundary_loops(r.segments)) == 1
+    rec = r.record
+    assert rec.area_after - rec.area_before == pytest.approx(rec.boundary_area_change,
+                                                             abs=1e-13)
+
+
+def test_boundary_removal_merges_segments():
+    """Crowded particles on a straight edge go, corners stay, the chain stays closed."""
+    v = np.array([[0.0, 1.0, 1.0, 0.0], [0.0, 0.0, 0.5, 0.5]])
+    p, t, s = mesh_polygon(v, max_area=0.002)
+    # squeeze the bottom-edge particles towards x = 0.5 so that some are closer than h_min
+    bottom = (p[1] == 0.0) & (p[0] > 0) & (p[0] < 1)
+    x = p.copy()
+    x[0, bottom] = 0.5 + 0.4 * (p[0, bottom] - 0.5)
+    h_min = 0.045
+    r = remesh(x, s, {}, {}, t, h_min=h_min)
+    rec = r.record
+    assert rec.n_removed_boundary > 0
+    assert len(boundary_loops(r.segments)) == 1
+    for corner in v.T:
+        assert np.any(np.all(r.points.T == corner, axis=1))
+    assert abs(rec.boundary_area_change) < 1e-15      # a straight edge: nothing cut off
+    assert abs(rec.rel_area_change) < 1e-12
+    # keep_boundary forbids it
+    r2 = remesh(x, s, {}, {}, t, h_min=h_min, keep_boundary=True)
+    assert r2.record.n_removed_boundary == 0
+    assert r2.boundary.sum() == boundary_nodes(s, p.shape[1]).sum()
+
+
+def test_boundary_removal_on_a_bent_edge_is_measured():
+    """A boundary node at a small kink is removed; the area lost equals the reported change."""
+    v = np.array([[0.0, 0.5, 0.53, 1.0, 1.0, 0.0], [0.0, -0.002, -0.0019, 0.0, 0.5, 0.5]])
+    pts = np.hstack([v, [[0.51, 0.3], [0.02, 0.25]]])
+    s = np.stack([np.arange(6), np.roll(np.arange(6), -1)])
+    t = constrained_delaunay(pts, s)
+
+    def cut_off(a, b, c):     # signed area of the corner triangle a -> b -> c
+        (ax, ay), (bx, by), (cx, cy) = pts.T[[a, b, c]]
+        return 0.5 * ((bx - ax) * (cy - ay) - (by - ay) * (cx - ax))
+
+    # turning angle at node 1 is 0.42°, at node 2 0.04°: with 1° node 1 (lower index) goes
+    r = remesh(pts, s, {}, {}, t, h_min=0.05, boundary_angle_tol=np.deg2rad(1.0))
+    assert r.record.n_removed_boundary == 1 and 1 not in r.node_source
+    assert r.record.boundary_area_change == pytest.approx(-cut_off(0, 1, 2), rel=1e-12)
+    assert r.record.area_change == pytest.approx(r.record.boundary_area_change, rel=1e-9)
+    # with 0.2° the kink at node 1 is a corner to keep; node 2 goes instead
+    r = remesh(pts, s, {}, {}, t, h_min=0.05, boundary_angle_tol=np.deg2rad(0.2))
+    assert r.record.n_removed_boundary == 1 and 2 not in r.node_source
+    assert r.record.boundary_area_change == pytest.approx(-cut_off(1, 2, 3), rel=1e-12)
+    assert r.record.area_change == pytest.approx(r.record.boundary_area_change, rel=1e-9)
+
+
+def test_transfer(chip):
+    v, p, t, s = chip
+    x = perturbed(p, s, 0.1 * H, seed=4)
+    ne, n = t.shape[1], x.shape[1]
+    A = np.array([[1.5, -0.25], [0.75, 2.0]])
+    nodal = {"u": x.T @ A.T + [0.1, -0.3], "T": 293.0 + 40.0 * x[0] - 7.0 * x[1],
+             "id": np.arange(n)}
+    rng = np.random.default_rng(5)
+    elem = {"be_bar": np.tile([1.01, 0.98, 0.003, 1.0], (ne, 1)), "eps_p": np.full(ne, 0.25),
+            "tag": np.arange(ne), "rand": rng.random((ne, 4))}
+    pp = rng.random(ne)
+    r = remesh(x, s, elem, nodal, t, h_min=0.6 * H, refine_tol=0.8, plastic_power=pp)
+    new = r.node_source < 0
+    assert new.sum() == r.record.n_inserted > 0
+    xn = r.points
+    # linear nodal field reproduced exactly at inserted particles (round-off)
+    np.testing.assert_allclose(nodal["u"][0] * 0 + (xn.T @ A.T + [0.1, -0.3])[new],
+                               r.nodal_fields["u"][new], rtol=0, atol=1e-14)
+    np.testing.assert_allclose(r.nodal_fields["T"][new], 293.0 + 40.0 * xn[0, new]
+                               - 7.0 * xn[1, new], rtol=1e-15)
+    # survivors keep their values bit for bit
+    old = r.node_source[~new]
+    assert_array_equal(r.nodal_fields["u"][~new], nodal["u"][old])
+    assert_array_equal(r.nodal_fields["id"][~new], old)
+    assert_array_equal(xn[:, ~new], x[:, old])
+    # a constant integration-point field is transferred exactly
+    assert_array_equal(r.element_fields["be_bar"], np.tile([1.01, 0.98, 0.003, 1.0],
+                                                           (r.triangles.shape[1], 1)))
+    assert_array_equal(r.element_fields["eps_p"], 0.25)
+    # closest-point projection (paper Fig. 2): brute-force nearest old centroid
+    c_old = x[:, t].mean(axis=1)
+    c_new = xn[:, r.triangles].mean(axis=1)
+    d = np.sum((c_new[:, :, None] - c_old[:, None, :]) ** 2, axis=0)
+    assert_array_equal(r.element_fields["tag"], np.argmin(d, axis=1))
+    assert_array_equal(r.element_fields["rand"], elem["rand"][r.element_source])
+
+
+def test_remesh_of_unchanged_cloud_is_identity(chip):
+    v, p, t, s = chip
+    x = perturbed(p, s, 0.1 * H, seed=6)
+    first = remesh(x, s, {}, {}, t, h_min=0.0, build_mesh=False)
+    ne = first.triangles.shape[1]
+    elem = {"be_bar": np.random.default_rng(7).random((ne, 4)), "J": np.linspace(1, 1.1, ne)}
+    nodal = {"u": first.points.T.copy(), "T": first.points[0] + 1.0}
+    again = remesh(first.points, first.segments, elem, nodal, first.triangles, h_min=0.0)
+    rec = again.record
+    assert rec.n_inserted == rec.n_removed_interior == rec.n_removed_boundary == 0
+    assert_array_equal(again.points, first.points)
+    assert_array_equal(again.node_source, np.arange(first.points.shape[1]))
+    key = lambda tt: {tuple(np.roll(c, -np.argmin(c))) for c in tt.T.tolist()}
+    assert key(again.triangles) == key(first.triangles)
+    # each element's value came from the same old element (same centroid)
+    c_old = first.points[:, first.triangles].mean(axis=1)
+    c_new = again.points[:, again.triangles].mean(axis=1)
+    assert_array_equal(c_new, c_old[:, again.element_source])
+    for k in elem:
+        assert_array_equal(again.element_fields[k], elem[k][again.element_source])
+    for k in nodal:
+        assert_array_equal(again.nodal_fields[k], nodal[k])
+
+
+def test_hundred_remeshes_keep_area(chip):
+    v, p, t, s = chip
+    a0 = polygon_area(p, s)
+    rng = np.random.default_rng(8)
+    x, tri, seg = p, t, s
+    nodal = {"T": 293.0 + 0 * p[0]}
+    elem = {"eps_p": np.zeros(t.shape[1])}
+    ins = rem = 0
+    for _ in range(100):
+        inner = ~boundary_nodes(seg, x.shape[1])
+        x = x.copy()
+        x[:, inner] += 0.02 * H * rng.uniform(-1, 1, (2, inner.sum()))
+        r = remesh(x, seg, elem, nodal, tri, h_min=0.55 * H, refine_tol=0.97,
+                   plastic_power=rng.random(tri.shape[1]), build_mesh=False,
+                   log_level=logging.DEBUG)
+        x, tri, seg = r.points, r.triangles, r.segments
+        elem, nodal = r.element_fields, r.nodal_fields
+        ins += r.record.n_inserted
+        rem += r.record.n_removed_interior
+        assert r.record.n_orphans == 0
+        assert element_areas(x, tri).min() > 0
+    assert ins > 100 and rem > 50
+    assert abs(element_areas(x, tri).sum() / a0 - 1) < 1e-10
+    assert abs(polygon_area(x, seg) / a0 - 1) < 1e-10
+    assert np.all(nodal["T"] == 293.0)
+
+
+def test_closed_off_gap_is_removed_without_hole_points():
+    """A gap enclosed by segments (chip curled onto the workpiece) is not reached by the hull
+    flood fill; segment orientation removes it."""
+    outer = np.array([[0, 1, 1, 0], [0, 0, 1, 1.0]])
+    hole = np.array([[0.3, 0.3, 0.6, 0.6], [0.3, 0.6, 0.6, 0.3]])   # clockwise
+    rng = np.random.default_rng(9)
+    inside = rng.uniform(0.05, 0.95, (2, 200))
+    inside = inside[:, ~((inside > 0.25).all(0) & (inside < 0.65).all(0))]
+    pts = np.hstack([outer, hole, inside])
+    s = np.array([[0, 1, 2, 3, 4, 5, 6, 7], [1, 2, 3, 0, 5, 6, 7, 4]])
+    tri = constrained_delaunay(pts, s)
+    assert element_areas(pts, tri).sum() == pytest.approx(1 - 0.09, rel=1e-13)
+    c = pts[:, tri].mean(axis=1)
+    assert not np.any((c > 0.3).all(0) & (c < 0.6).all(0))
+    assert len(boundary_loops(boundary_segments(tri))) == 2
+
+
+def test_crossing_segments_raise():
+    pts = np.array([[0, 1, 1, 0, 0.5, 0.5], [0, 0, 1, 1, -0.5, 1.5]])
+    s = np.array([[0, 1, 2, 3, 4], [1, 2, 3, 0, 5]])
+    with pytest.raises(RemeshError):
+        constrained_delaunay(pts, s)
+
+
+def test_duplicates_and_orphans(chip, caplog):
+    v, p, t, s = chip
+    inner = np.flatnonzero(~boundary_nodes(s, p.shape[1]))
+    # a duplicate particle (same position twice) is merged, not orphaned
+    x = np.hstack([p, p[:, inner[:1]]])
+    t_dup = t.copy()
+    t_dup[t_dup == inner[0]] = x.shape[1] - 1   # the old mesh used the copy
+    nodal = {"T": np.arange(x.shape[1], dtype=float)}
+    r = remesh(x, s, {}, nodal, t_dup, h_min=0.0)
+    assert r.record.n_merged_duplicates == 1 and r.record.n_orphans == 0
+    assert r.points.shape[1] == p.shape[1]
+    # a particle pushed into the gap has no element: dropped with a warning
+    x = p.copy()
+    x[:, inner[0]] = [0.4, 0.33]
+    with caplog.at_level(logging.WARNING, logger="pfem_skfem.remesh"):
+        r = remesh(x, s, {}, {"T": np.arange(p.shape[1], dtype=float)}, t, h_min=0.0)
+    assert r.record.n_orphans == 1
+    assert "orphan" in caplog.text
+    assert inner[0] not in r.node_source
+    assert abs(r.record.rel_area_change) < 1e-12
+
+
+def test_inputs_not_modified(chip):
+    v, p, t, s = chip
+    x = perturbed(p, s, 0.1 * H, seed=10)
+    args = [x, s, {"e": np.ones(t.shape[1])}, {"u": x.T.copy()}, t]
+    copies = [a.copy() if isinstance(a, np.ndarray) else {k: w.copy() for k, w in a.items()}
+              for a in args]
+    remesh(*args, h_min=0.8 * H, plastic_power=np.ones(t.shape[1]), refine_tol=0.5)
+    for a, c in zip(args, copies):
+        if isinstance(a, dict):
+            for k in a:
+                assert_array_equal(a[k], c[k])
+        else:
+            assert_array_equal(a, c)
+
+
+def test_lumped_mass(chip):
+    v, p, t, s = chip
+    r = remesh(p, s, {}, {}, t, h_min=0.0)
+    rho = 7.9e-9
+    m = lumped_mass(r.mesh, rho)
+    assert m.shape == (r.points.shape[1],) and np.all(m > 0)
+    assert m.sum() == pytest.approx(rho * polygon_area(p, s), rel=1e-13)
+
+
+def test_cadence_travel_trigger():
+    c = RemeshCadence(travel=0.002)
+    steps = 0
+    while not c.due():
+        c.advance(-0.0001)            # the tool moves in −x
+        steps += 1
+    assert steps == 20 and c.reason() == "travel"
+    c.reset()
+    assert c.reason() is None and c.n_remeshes == 1
+
+
+def test_cadence_quality_triggers():
+    p = np.array([[0.0, 1.0, 0.0, 1.0], [0.0, 0.0, 1.0, 1.0]])
+    t = np.array([[0, 1], [1, 3], [2, 2]])
+    c = RemeshCadence(travel=1.0, min_quality=0.2)
+    assert c.reason(p, t) is None
+    assert element_quality(p, t).max() <= 1.0
+    flat = p.copy()
+    flat[1, 2:] = 0.05                # squash: shape ratio ~0.09
+    assert c.reason(flat, t) == "quality"
+    inverted = p.copy()
+    inverted[1, 2] = -0.5             # node 2 below the edge 0-1: element 0 turns clockwise
+    assert c.reason(inverted, t) == "inverted"
+    assert RemeshCadence(travel=1.0, min_quality=-1).reason(inverted, t) is None
