@@ -1,0 +1,356 @@
+"""Tests of the Johnson–Cook law, the J2 return mapping and its consistent tangent.
+
+Reference values are closed forms computed in the tests; tolerances are justified next to each
+assertion. Runs in a few seconds.
+"""
+
+import numpy as np
+import pytest
+
+from pfem_skfem.material import (
+    AISI_4340,
+    EPS_P_TINY,
+    JohnsonCook,
+    MaterialState,
+    drive,
+    mixed_cauchy,
+    return_mapping,
+    spatial_tangent,
+)
+
+SQ23 = np.sqrt(2.0 / 3.0)
+ONE4 = np.array([1.0, 1.0, 0.0, 1.0])
+
+
+def jc_by_hand(mat, eps, rate, T):
+    """Johnson–Cook (Eqs. 77, 78, 80) written out once more, scalar by scalar."""
+    theta = min(max((T - mat.T_room) / (mat.T_melt - mat.T_room), 0.0), 1.0)
+    value = ((mat.A + mat.B * eps**mat.n) * (1.0 + mat.C * np.log((rate + mat.eps_rate0)
+                                                                  / mat.eps_rate0))
+             * (1.0 - theta**mat.m))
+    return max(value, mat.sigma_floor)
+
+
+def sym2(a):
+    """(n, 4) → in-plane (n, 2, 2)."""
+    m = np.empty((a.shape[0], 2, 2))
+    m[:, 0, 0], m[:, 1, 1] = a[:, 0], a[:, 1]
+    m[:, 0, 1] = m[:, 1, 0] = a[:, 2]
+    return m
+
+
+def shear_history(gamma_max, nsteps):
+    g = np.linspace(0.0, gamma_max, nsteps + 1)[1:]
+    F = np.tile(np.eye(2), (nsteps, 1, 1))
+    F[:, 0, 1] = g
+    return F
+
+
+# --------------------------------------------------------------------------- Johnson–Cook law
+def test_aisi_4340_constants():
+    m = AISI_4340
+    assert (m.A, m.B, m.n, m.C, m.m, m.eps_rate0) == (792.0, 510.0, 0.26, 0.014, 1.03, 1.0)
+    assert (m.T_melt, m.T_room, m.E, m.nu, m.eta_p) == (1648.0, 293.0, 200.5e3, 0.3, 0.9)
+    assert m.density == 7.9e-9 and m.conductivity == 50.0 and m.rho_cp == 4.02
+    # closed-form elastic constants, exact up to round-off
+    assert m.mu == pytest.approx(200.5e3 / 2.6, rel=1e-14)
+    assert m.kappa == pytest.approx(200.5e3 / 1.2, rel=1e-14)
+    assert m.lame_lambda == pytest.approx(200.5e3 * 0.3 / (1.3 * 0.4), rel=1e-14)
+    assert m.diffusivity == pytest.approx(50.0 / 4.02, rel=1e-14)        # mm²/s
+    assert m.specific_heat * m.density == pytest.approx(4.02, rel=1e-14)
+
+
+@pytest.mark.parametrize("eps, rate, T", [
+    (0.0, 0.0, 293.0), (0.1, 0.0, 293.0), (0.5, 1e4, 293.0), (0.3, 1e6, 900.0),
+    (1.2, 3.0, 1500.0), (2e-9, 0.5, 700.0)])
+def test_flow_stress_closed_form(eps, rate, T):
+    got = AISI_4340.flow_stress(eps, rate, T)
+    # same formula evaluated differently (log vs log1p, scalar vs array): round-off only
+    assert got == pytest.approx(jc_by_hand(AISI_4340, eps, rate, T), rel=1e-13)
+
+
+def test_flow_stress_limits():
+    m = AISI_4340
+    eps = np.array([0.0, 0.2, 1.0])
+    # below room temperature θ* clamps to 0: no softening, no extra hardening
+    np.testing.assert_array_equal(m.flow_stress(eps, 0.0, 200.0), m.flow_stress(eps, 0.0, m.T_room))
+    np.testing.assert_allclose(m.flow_stress(eps, 0.0, 200.0), m.A + m.B * eps**m.n, rtol=1e-15)
+    # at and above melt the JC strength is zero: the floor remains
+    np.testing.assert_array_equal(m.flow_stress(eps, 1e5, m.T_melt), m.sigma_floor)
+    np.testing.assert_array_equal(m.flow_stress(eps, 1e5, 3000.0), m.sigma_floor)
+    # zero plastic rate: the regularized rate factor (Eq. 80) is exactly 1
+    T = 800.0
+    theta = (T - m.T_room) / (m.T_melt - m.T_room)
+    static = (m.A + m.B * eps**m.n) * (1.0 - theta**m.m)
+    np.testing.assert_array_equal(m.flow_stress(eps, 0.0, T), static)
+    np.testing.assert_array_equal(m.flow_stress(eps, 0.0, T), m.rate_independent().flow_stress(eps, 1e6, T))
+    # broadcasting
+    assert m.flow_stress(np.zeros((3, 1)), np.zeros(4), 293.0).shape == (3, 4)
+
+
+def test_flow_stress_derivatives_vs_fd():
+    m = AISI_4340
+    rng = np.random.default_rng(1)
+    eps = rng.uniform(0.01, 2.0, 50)
+    rate = rng.uniform(0.0, 1e5, 50)
+    T = rng.uniform(300.0, 1600.0, 50)        # strictly inside (T_room, T_melt): smooth region
+    s, de, dr, dT = m.flow_stress_derivatives(eps, rate, T)
+    # central differences with relative steps h: truncation O(h²) ~ 1e-12, round-off ~ 1e-16/h
+    h = 1e-6
+    fd_e = (m.flow_stress(eps * (1 + h), rate, T) - m.flow_stress(eps * (1 - h), rate, T)) / (2 * h * eps)
+    fd_r = (m.flow_stress(eps, rate + h * (rate + 1), T) - m.flow_stress(eps, rate - h * (rate + 1), T)) \
+        / (2 * h * (rate + 1))
+    fd_T = (m.flow_stress(eps, rate, T + 1e-3) - m.flow_stress(eps, rate, T - 1e-3)) / 2e-3
+    np.testing.assert_allclose(de, fd_e, rtol=1e-7)
+    np.testing.assert_allclose(dr, fd_r, rtol=1e-7)
+    np.testing.assert_allclose(dT, fd_T, rtol=1e-7)
+    # clamped temperatures: zero T-derivative; ε = 0: slope taken at EPS_P_TINY (finite)
+    _, de0, _, dT0 = m.flow_stress_derivatives([0.0, 0.1, 0.1], 0.0, [293.0, 250.0, 1700.0])
+    assert dT0.tolist() == [0.0, 0.0, 0.0]
+    assert de0[0] == pytest.approx(m.n * m.B * EPS_P_TINY ** (m.n - 1), rel=1e-14)
+    assert np.isfinite(de0[0])
+    # in the floor all derivatives vanish
+    assert all(float(d) == 0.0 for d in m.flow_stress_derivatives(0.5, 10.0, 1700.0)[1:])
+
+
+@pytest.mark.parametrize("name, value", [
+    ("E", 0.0), ("nu", 0.5), ("nu", -1.0), ("density", 0.0), ("conductivity", -1.0),
+    ("rho_cp", 0.0), ("A", -1.0), ("B", -1.0), ("n", -0.1), ("C", -0.01), ("m", 0.0),
+    ("eps_rate0", 0.0), ("T_melt", 293.0), ("T_room", 0.0), ("eta_p", 1.1), ("eta_p", -0.1),
+    ("sigma_floor", -1.0), ("A", float("nan"))])
+def test_parameter_validation_names_the_parameter(name, value):
+    with pytest.raises(ValueError, match=name):
+        AISI_4340.replace(**{name: value})
+
+
+def test_replace_keeps_frozen_preset():
+    hot = AISI_4340.replace(T_room=400.0)
+    assert hot.T_room == 400.0 and AISI_4340.T_room == 293.0
+    with pytest.raises(Exception):
+        AISI_4340.A = 1.0                     # frozen dataclass
+
+
+# ------------------------------------------------------------------------------- state object
+def test_material_state_roundtrip():
+    st = MaterialState.initial(5)
+    np.testing.assert_array_equal(st.be_bar, np.tile(ONE4, (5, 1)))
+    st.eps_p[:] = np.arange(5.0)
+    sub = st.take([4, 0, 0])
+    assert len(sub) == 3 and sub.eps_p.tolist() == [4.0, 0.0, 0.0]
+    back = MaterialState.from_dict(st.as_dict())
+    np.testing.assert_array_equal(back.eps_p, st.eps_p)
+    c = st.copy()
+    c.J[0] = 2.0
+    assert st.J[0] == 1.0
+    with pytest.raises(ValueError, match="be_bar"):
+        MaterialState(np.ones((3, 3)), np.zeros(3), np.ones(3))
+
+
+# ---------------------------------------------------------------------------- return mapping
+def test_input_validation():
+    st = MaterialState.initial(2)
+    f = np.tile(np.eye(2), (2, 1, 1))
+    with pytest.raises(ValueError, match="dt"):
+        return_mapping(f, st, 293.0, 0.0, AISI_4340)
+    bad = f.copy()
+    bad[1] = [[0.0, 1.0], [1.0, 0.0]]         # det = -1
+    with pytest.raises(ValueError, match="f"):
+        return_mapping(bad, st, 293.0, 1e-6, AISI_4340)
+    with pytest.raises(ValueError, match="f"):
+        return_mapping(f[:1], st, 293.0, 1e-6, AISI_4340)
+    r = return_mapping(f, st, 293.0, 1e-6, AISI_4340)
+    with pytest.raises(ValueError, match="pressure"):
+        spatial_tangent(r, AISI_4340, "mixed")
+
+
+def test_elastic_simple_shear_is_neo_hookean():
+    mat = AISI_4340.replace(A=1e9)            # never yields
+    mu, g = mat.mu, 0.01
+    out = drive(shear_history(g, 10), 1e-6, 293.0, mat)
+    assert not out.plastic.any()
+    tau = out.kirchhoff[-1]
+    # J = 1 exactly, b̄ᵉ = F Fᵀ: τ = μ dev(F Fᵀ) exactly; the only error is round-off in the
+    # accumulated product of 10 increments (~1e-16 relative of μγ)
+    assert tau[0, 1] == pytest.approx(mu * g, rel=1e-12)
+    scale = mu * g**2
+    np.testing.assert_allclose(np.diag(tau) / scale, [2 / 3, -1 / 3, -1 / 3], atol=1e-10)
+    assert out.J[-1] == 1.0 and out.eps_p[-1] == 0.0
+
+
+def test_perfect_plasticity_simple_shear_saturates():
+    mat = AISI_4340.replace(B=0.0, C=0.0)     # σ_y = A at T_room
+    sy = mat.A
+    out = drive(shear_history(2.0, 1000), 1e-6, 293.0, mat, rate_dependent=False)
+    assert out.plastic[-500:].all()
+    # J = 1: τ = s; on the yield surface ‖s‖ = √(2/3) σ_y to the Newton tolerance
+    norm = np.sqrt(np.einsum("kij,kij->k", out.kirchhoff, out.kirchhoff))
+    np.testing.assert_allclose(norm[out.plastic], SQ23 * sy, rtol=1e-10)
+    # τ12 → σ_y/√3 up to the normal stresses, which are O(σ_y²/μ): their share of ‖s‖ is
+    # O((σ_y/μ)²) ≈ 1.1e-4 relative (measured 2.7e-5)
+    assert abs(out.kirchhoff[-1, 0, 1] / (sy / np.sqrt(3)) - 1) < (sy / mat.mu) ** 2
+    # saturated: no drift over the last half
+    assert np.ptp(out.kirchhoff[-500:, 0, 1]) < 1e-5 * sy
+
+
+def test_perfect_plasticity_plane_strain_compression_saturates():
+    mat = AISI_4340.replace(B=0.0, C=0.0)
+    sy = mat.A
+    lam = np.exp(-np.linspace(0.0, 0.5, 501)[1:])
+    F = np.zeros((lam.size, 2, 2))
+    F[:, 0, 0], F[:, 1, 1] = lam, 1.0 / lam
+    out = drive(F, 1e-6, 293.0, mat, rate_dependent=False)
+    tau = out.kirchhoff
+    assert out.plastic[5:].all()
+    norm = np.sqrt(np.einsum("kij,kij->k", tau, tau))
+    np.testing.assert_allclose(norm[out.plastic], SQ23 * sy, rtol=1e-10)
+    D = tau[-1, 0, 0] - tau[-1, 1, 1]
+    # If s_zz were 0, D = −2σ_y/√3 exactly. Box 9.1 (b̄ᵉ = s/μ + Ī1) lets det b̄ᵉ drift, which
+    # leaves a small s_zz (≈ −2 MPa here); with s deviatoric and ‖s‖ = √(2/3)σ_y,
+    # D² = (4/3)σ_y² − 3 s_zz² exactly, so D/(−2σ_y/√3) − 1 ≈ −(9/8)(s_zz/σ_y)² ≈ −8e-6.
+    szz = tau[-1, 2, 2]
+    assert abs(szz) < 5e-3 * sy
+    assert D == pytest.approx(-np.sqrt(4 / 3 * sy**2 - 3 * szz**2), rel=1e-10)
+    assert abs(D / (-2 * sy / np.sqrt(3)) - 1) < 1e-4
+
+
+def test_consistency_rate_dependent_hardening():
+    """Every plastic point lands on the rate-dependent yield surface of its new state."""
+    mat = AISI_4340
+    rng = np.random.default_rng(2)
+    n, dt = 400, 1e-6
+    st = MaterialState.initial(n)
+    st.eps_p[:] = rng.uniform(0.0, 1.0, n)
+    st.eps_p[:50] = 0.0                       # virgin points: infinite slope of εⁿ at ε = 0
+    T = rng.uniform(293.0, 1200.0, n)
+    # step sizes from well inside to far outside the elastic range (yield strain ~ σ/μ ~ 1e-2)
+    amp = rng.uniform(0.0, 0.03, n)[:, None, None]
+    f = np.eye(2) + amp * rng.standard_normal((n, 2, 2))
+    r = return_mapping(f, st, T, dt, mat)
+    p = r.plastic
+    assert 0.3 * n < p.sum() < n
+    s_norm = np.sqrt(np.sum(r.dev_kirchhoff**2 * np.array([1, 1, 2, 1]), axis=1))
+    sig = mat.flow_stress(r.state.eps_p, r.eps_p_rate, T)
+    # the Newton stops at |R| ≤ 1e-12 ‖s_tr‖; ‖s_tr‖/σ ≤ ~100 here, so 1e-10 relative is safe
+    np.testing.assert_allclose(s_norm[p], SQ23 * sig[p], rtol=1e-10)
+    np.testing.assert_allclose(r.flow_stress, sig, rtol=1e-15)
+    # elastic points: state untouched apart from the trial b̄ᵉ, stress inside the static surface
+    assert np.all(r.state.eps_p[~p] == st.eps_p[~p])
+    assert np.all(s_norm[~p] <= SQ23 * mat.flow_stress(st.eps_p[~p], 0.0, T[~p]))
+    # plastic heat r = η_p σ ė / J and isochoric flow: tr-free s, J from det f only
+    np.testing.assert_allclose(r.heat_source, mat.eta_p * sig * r.eps_p_rate / r.J, rtol=1e-15)
+    np.testing.assert_allclose(r.eps_p_rate, SQ23 * r.delta_gamma / dt, rtol=1e-15)
+    np.testing.assert_allclose(r.dev_kirchhoff @ ONE4, 0.0, atol=1e-9 * s_norm.max())
+    np.testing.assert_allclose(r.J, np.linalg.det(f), rtol=1e-14)
+    # mixed stress: σ = s/J + p1
+    pr = rng.uniform(-500, 500, n)
+    np.testing.assert_allclose(mixed_cauchy(r, pr), r.dev_kirchhoff / r.J[:, None] + pr[:, None] * ONE4)
+
+
+def test_rate_switch_equivalence():
+    rng = np.random.default_rng(3)
+    n = 100
+    f = np.eye(2) + 0.02 * rng.standard_normal((n, 2, 2))
+    st = MaterialState.initial(n)
+    a = return_mapping(f, st, 500.0, 1e-7, AISI_4340, rate_dependent=False)
+    b = return_mapping(f, st, 500.0, 1e-7, AISI_4340.rate_independent())
+    c = return_mapping(f, st, 500.0, 1e-7, AISI_4340)
+    np.testing.assert_allclose(a.kirchhoff, b.kirchhoff, rtol=1e-13, atol=1e-9)
+    # with rate dependence the same steps (ė ~ 1e4..1e5/s) must be stronger: fewer plastic
+    # points, no larger plastic strain
+    assert c.plastic.sum() <= a.plastic.sum()
+    assert np.all(c.state.eps_p <= a.state.eps_p + 1e-15)
+
+
+def test_above_melt_uses_floor():
+    mat = AISI_4340
+    f = np.array([[[1.0, 0.01], [0.0, 1.0]]])
+    r = return_mapping(f, MaterialState.initial(1), 2000.0, 1e-6, mat)
+    assert r.plastic[0]
+    s_norm = np.sqrt(np.sum(r.dev_kirchhoff**2 * np.array([1, 1, 2, 1]), axis=1))
+    assert s_norm[0] == pytest.approx(SQ23 * mat.sigma_floor, rel=1e-10)
+
+
+# ------------------------------------------------------------------------------------ tangent
+def _prestrained(mat, n, T, rd, rng):
+    """States with plastic history and finite strain (b̄ᵉ ≠ 1, J ≠ 1)."""
+    st = MaterialState.initial(n)
+    for _ in range(3):
+        f = np.eye(2) + 0.05 * rng.standard_normal((n, 2, 2))
+        st = return_mapping(f, st, T, 1e-5, mat, rate_dependent=rd).state
+    return st
+
+
+def _fd_tangent_error(mat, st, f, T, dt, rd, formulation, rng, eps=1e-6):
+    """Max over points of |FD − (J c:sym h + hτ + τhᵀ)| / |·| (max-norm), see spatial_tangent."""
+    n = len(st)
+    p = rng.uniform(-1500.0, 1500.0, n) if formulation == "mixed" else None
+    h = rng.standard_normal((n, 2, 2))
+    r0 = return_mapping(f, st, T, dt, mat, rate_dependent=rd)
+
+    def tau(ff):
+        r = return_mapping(ff, st, T, dt, mat, rate_dependent=rd)
+        np.testing.assert_array_equal(r.plastic, r0.plastic)   # FD must not cross the surface
+        t = r.kirchhoff if p is None else r.dev_kirchhoff + (r.J * p)[:, None] * ONE4
+        return sym2(t)
+
+    dtau = (tau((np.eye(2) + eps * h) @ f) - tau((np.eye(2) - eps * h) @ f)) / (2 * eps)
+    t0 = tau(f)
+    d = 0.5 * (h + h.transpose(0, 2, 1))
+    dv = np.stack([d[:, 0, 0], d[:, 1, 1], 2 * d[:, 0, 1]], axis=1)
+    c = spatial_tangent(r0, mat, formulation, p)
+    Jcd = np.einsum("n,nij,nj->ni", r0.J, c, dv)
+    ref = sym2(np.c_[Jcd, np.zeros(n)]) + h @ t0 + t0 @ h.transpose(0, 2, 1)
+    err = np.abs(dtau - ref).max(axis=(1, 2)) / np.abs(ref).max(axis=(1, 2))
+    return err.max(), r0.plastic
+
+
+TANGENT_CASES = {
+    # name: (material, T, rate dependent, expect plastic)
+    "elastic": (AISI_4340.replace(A=1e5), 293.0, True, False),
+    "RI perfect": (AISI_4340.replace(B=0.0, C=0.0), 293.0, False, True),
+    "RI hardening": (AISI_4340, 293.0, False, True),
+    "RD hardening": (AISI_4340, 293.0, True, True),
+    "RD hardening hot": (AISI_4340, 1000.0, True, True),
+}
+
+
+@pytest.mark.parametrize("formulation", ["irreducible", "mixed"])
+@pytest.mark.parametrize("case", list(TANGENT_CASES))
+def test_tangent_matches_finite_differences(case, formulation):
+    mat, T, rd, plastic = TANGENT_CASES[case]
+    rng = np.random.default_rng([list(TANGENT_CASES).index(case), formulation == "mixed"])
+    n = 60
+    st = _prestrained(mat, n, T, rd, rng)
+    f = np.eye(2) + 0.04 * rng.standard_normal((n, 2, 2))   # finite strain step
+    err, pl = _fd_tangent_error(mat, st, f, T, 1e-5, rd, formulation, rng)
+    if plastic:
+        f, st = f[pl], st.take(pl)   # keep only the plastic points: test their tangent alone
+        assert pl.sum() > n // 3
+        err, pl = _fd_tangent_error(mat, st, f, T, 1e-5, rd, formulation, rng)
+        assert pl.all()
+    else:
+        assert not pl.any()
+    # central differences with ε = 1e-6: truncation O(ε²) ≈ 1e-12 times the curvature, round-off
+    # ≈ 1e-16 |τ|/ε; measured max ≈ 1e-8..1e-6 (the largest where εⁿ is strongly curved).
+    assert err < 1e-5, f"{case}/{formulation}: FD tangent error {err:.2e}"
+
+
+def test_tangent_symmetry():
+    rng = np.random.default_rng(7)
+    n = 50
+    f = np.eye(2) + 0.04 * rng.standard_normal((n, 2, 2))
+    # elastic: hyperelastic moduli are major symmetric
+    mat = AISI_4340.replace(A=1e5)
+    r = return_mapping(f, _prestrained(mat, n, 293.0, False, rng), 293.0, 1e-5, mat)
+    c = spatial_tangent(r, mat)
+    np.testing.assert_allclose(c, c.transpose(0, 2, 1), rtol=0, atol=1e-10 * np.abs(c).max())
+    # rate-independent plastic: the exact (FD-verified) moduli are symmetric up to the
+    # −2μ̄β4 n⊗dev(n²) term, whose size is O(‖s‖/μ̄) of the deviatoric moduli (~1 %)
+    mat = AISI_4340.replace(C=0.0)
+    st = _prestrained(mat, n, 293.0, False, rng)
+    r = return_mapping(f, st, 293.0, 1e-5, mat, rate_dependent=False)
+    assert r.plastic.sum() > 10
+    c = spatial_tangent(r, mat)[r.plastic]
+    skew = np.abs(c - c.transpose(0, 2, 1)).max(axis=(1, 2))
+    assert np.all(skew <= 4.0 * r.norm_s_trial[r.plastic])
+    assert np.all(skew <= 0.03 * mat.mu)
