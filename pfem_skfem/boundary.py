@@ -147,17 +147,20 @@ def element_areas(points: np.ndarray, t: np.ndarray) -> np.ndarray:
     return 0.5 * (d1[0] * d2[1] - d1[1] * d2[0])
 
 
-def element_quality(points: np.ndarray, t: np.ndarray) -> np.ndarray:
+def element_quality(points: np.ndarray, t: np.ndarray, areas: np.ndarray | None = None
+                    ) -> np.ndarray:
     """Normalized shape ratio ``q = 4√3 A / Σ ℓ²`` of each triangle, shape ``(nelem,)``.
 
     ``q = 1`` for an equilateral triangle, ``q -> 0`` for a sliver and ``q < 0`` for an inverted
-    (clockwise) element, because the signed area is used. Dimensionless.
+    (clockwise) element, because the signed area is used. Dimensionless. ``areas`` (signed, mm²)
+    may be passed when already known.
     """
     p0, p1, p2 = points[:, t[0]], points[:, t[1]], points[:, t[2]]
     l2 = (np.sum((p1 - p0) ** 2, axis=0) + np.sum((p2 - p1) ** 2, axis=0)
           + np.sum((p0 - p2) ** 2, axis=0))
     with np.errstate(divide="ignore", invalid="ignore"):
-        q = 4.0 * np.sqrt(3.0) * element_areas(points, t) / l2
+        A = element_areas(points, t) if areas is None else areas
+        q = 4.0 * np.sqrt(3.0) * A / l2
     return np.where(l2 > 0, q, 0.0)
 
 

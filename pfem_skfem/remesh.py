@@ -131,8 +131,18 @@ def constrained_delaunay(points: np.ndarray, segments: np.ndarray, *,
         If Triangle had to add vertices (segments cross each other, e.g. a chip that penetrated
         the workpiece) or produced a non-positive area.
     """
-    points = np.asarray(points, dtype=float)
-    segments = np.asarray(segments)
+    t, _, _ = _triangulate(np.asarray(points, dtype=float), np.asarray(segments), holes,
+                           area_rtol)
+    return t
+
+
+def _triangulate(points, segments, holes, area_rtol):
+    """:func:`constrained_delaunay` plus what :func:`remesh` reuses.
+
+    Returns ``(t, area, exact)``: triangles, their (positive) areas, and whether the segments are
+    exactly the boundary edges of ``t`` (no segment split at a particle lying on it, no exterior
+    region removed), in which case the caller can carry them instead of recomputing them.
+    """
     n = points.shape[1]
     data = {"vertices": points.T, "segments": segments.T}
     if holes is not None and np.size(holes):
@@ -151,12 +161,14 @@ def constrained_delaunay(points: np.ndarray, segments: np.ndarray, *,
         area = np.abs(area)
     if np.any(area <= 0):
         raise RemeshError(f"{np.count_nonzero(area <= 0)} triangles with zero area")
+    # a particle lying exactly on a segment splits it without a new vertex: count the output
+    exact = out.get("segments", np.zeros((0, 2))).shape[0] == segments.shape[1]
     enclosed = polygon_area(points, segments)
     if abs(area.sum() - enclosed) > area_rtol * abs(enclosed):
         inside = interior_triangles(t, segments)
         LOGGER.debug("removed %d triangles of closed-off exterior regions", np.sum(~inside))
-        t = t[:, inside]
-    return t
+        t, area, exact = np.ascontiguousarray(t[:, inside]), area[inside], False
+    return t, area, exact
 
 
 def mesh_polygon(vertices: np.ndarray, max_area: float, min_angle: float = 30.0
@@ -636,24 +648,23 @@ def remesh(points: np.ndarray, segments: np.ndarray, element_fields: dict, nodal
 
     # 3. constrained Delaunay inside the carried boundary ---------------------------------------
     tac = time.perf_counter()
-    t_new = constrained_delaunay(x_new, segs, area_rtol=area_rtol)
+    t_new, areas, exact = _triangulate(x_new, segs, None, area_rtol)
     used = np.bincount(t_new.ravel(), minlength=keep.size) > 0
     n_orphans = int(keep.size - used.sum())
     if n_orphans:
         # a particle outside its boundary (e.g. pushed through it by the tool) has no element
         LOGGER.warning("remesh: dropping %d orphan particles outside the boundary", n_orphans)
         renum = np.cumsum(used) - 1
-        t_new = renum[t_new]
+        t_new = np.ascontiguousarray(renum[t_new])
         keep, x_new = keep[used], np.ascontiguousarray(x_new[:, used])
-    t_new = np.ascontiguousarray(t_new)
-    segs_new = boundary_segments(t_new)
+        exact = False
+    # the carried segments are the new boundary unless Triangle split one or regions were cut
+    segs_new = np.ascontiguousarray(segs) if exact else boundary_segments(t_new)
     timings["triangulate"] = time.perf_counter() - tac
 
     # 4. transfer -----------------------------------------------------------------------------
     tac = time.perf_counter()
-    c_new = x_new[:, t_new].mean(axis=1)
-    _, src = cKDTree(centroids.T).query(c_new.T)
-    src = np.asarray(src, dtype=np.intp)
+    src = _closest_old_elements(x_new, t_new, keep, n_old, t_old, centroids)
     new_elem = {k: np.asarray(v)[src] for k, v in element_fields.items()}
     from_old = keep < n_old
     node_source = keep.copy()
@@ -674,7 +685,6 @@ def remesh(points: np.ndarray, segments: np.ndarray, element_fields: dict, nodal
     mesh = MeshTri(x_new, t_new, sort_t=False) if build_mesh else None
     timings["mesh"] = time.perf_counter() - tac
 
-    areas = element_areas(x_new, t_new)
     area_after = float(areas.sum())
     if abs(area_after - area_before - d_area) > area_rtol * abs(area_before):
         LOGGER.warning("remesh: area balance off: before %.12g, after %.12g, boundary removal "
@@ -684,13 +694,43 @@ def remesh(points: np.ndarray, segments: np.ndarray, element_fields: dict, nodal
         n_removed_interior=int(removed[0] + removed[1]), n_removed_boundary=int(removed[2]),
         n_merged_duplicates=n_merged, n_orphans=n_orphans, n_nodes=keep.size,
         n_elements=t_new.shape[1], area_before=area_before, area_after=area_after,
-        boundary_area_change=d_area, min_quality=float(element_quality(x_new, t_new).min()),
+        boundary_area_change=d_area, min_quality=float(element_quality(x_new, t_new, areas).min()),
         wall_time=time.perf_counter() - tic, timings=timings)
     LOGGER.log(log_level, record.summary())
     return RemeshResult(mesh=mesh, points=x_new, triangles=t_new, segments=segs_new,
                         element_fields=new_elem, nodal_fields=new_nodal,
                         boundary=boundary_nodes(segs_new, keep.size), node_source=node_source,
                         element_source=src, record=record)
+
+
+def _closest_old_elements(x_new, t_new, keep, n_old, t_old, centroids):
+    """Old element whose centroid is nearest to each new centroid (paper Fig. 2).
+
+    Most elements survive a remesh unchanged: a new triangle with the same three particles as an
+    old one has the same centroid, so that old element is its nearest integration point and is
+    found by matching vertex triples. Only the others query a k-d tree of the old centroids.
+    """
+    ne = t_new.shape[1]
+    src = np.full(ne, -1, dtype=np.intp)
+    tk = keep[t_new]                     # new triangles in old particle numbering
+    cand = np.flatnonzero(np.all(tk < n_old, axis=0))
+    if cand.size:
+        m = np.int64(n_old)
+        a = np.sort(tk[:, cand], axis=0).astype(np.int64)
+        b = np.sort(t_old, axis=0).astype(np.int64)
+        key_new = (a[0] * m + a[1]) * m + a[2]
+        key_old = (b[0] * m + b[1]) * m + b[2]
+        order = np.argsort(key_old)
+        key_old = key_old[order]
+        pos = np.minimum(np.searchsorted(key_old, key_new), key_old.size - 1)
+        hit = key_old[pos] == key_new
+        src[cand[hit]] = order[pos[hit]]
+    rest = np.flatnonzero(src < 0)
+    if rest.size:
+        c_new = x_new[:, t_new[:, rest]].mean(axis=1)
+        tree = cKDTree(centroids.T, balanced_tree=False, compact_nodes=False)
+        src[rest] = tree.query(c_new.T)[1]
+    return src
 
 
 def _cancel_opposite(segs):

@@ -89,6 +89,9 @@ def test_curled_chip_area_and_gap(chip):
     assert np.all(np.bincount(r.triangles.ravel(), minlength=r.points.shape[1]) > 0)
     centroids = r.points[:, r.triangles].mean(axis=1)
     assert not np.any(in_gap(centroids))
+    # the carried segments are exactly the boundary of the new triangulation
+    assert set(map(tuple, r.segments.T.tolist())) == set(
+        map(tuple, boundary_segments(r.triangles).T.tolist()))
     assert r.mesh.t.shape == r.triangles.shape and np.all(r.mesh.t == r.triangles)
 
 
@@ -234,6 +237,7 @@ def test_hundred_remeshes_keep_area(chip):
         rem += r.record.n_removed_interior
         assert r.record.n_orphans == 0
         assert element_areas(x, tri).min() > 0
+        assert seg.shape == boundary_segments(tri).shape
     assert ins > 100 and rem > 50
     assert abs(element_areas(x, tri).sum() / a0 - 1) < 1e-10
     assert abs(polygon_area(x, seg) / a0 - 1) < 1e-10
