@@ -162,9 +162,11 @@ def _solve_delta_gamma(norm_tr, mu_bar, eps_n, T, dt, material, rate_dependent, 
 
     R is strictly decreasing (σ_JC is nondecreasing in ε and ė), R(0) > 0 at plastic points and
     R(‖s_tr‖/2μ̄) < 0, so the root is bracketed. Start from the perfectly-plastic estimate
-    R(0)/(2μ̄) (an upper bound of the root, away from the infinite slope of εⁿ at ε = 0); every
-    Newton step that leaves the current bracket is replaced by bisection. Converged when
-    |R| ≤ tol ‖s_tr‖ (or the bracket has collapsed to round-off).
+    R(0)/(2μ̄) (an upper bound of the root, away from the infinite slope of εⁿ at ε = 0). A
+    Newton step that leaves the current bracket [lo, hi] is replaced by the Newton step from lo
+    (R is usually convex, so that step lands in (lo, root]: this rescues the steep rate term at
+    small Δt), and if that too leaves the bracket, by bisection. Converged when |R| ≤ tol ‖s_tr‖
+    (or the bracket has collapsed to round-off).
     """
     def residual(dg, idx):
         rate = SQRT23 * dg / dt if rate_dependent else 0.0
@@ -177,24 +179,31 @@ def _solve_delta_gamma(norm_tr, mu_bar, eps_n, T, dt, material, rate_dependent, 
         return R, dR, d_eps, d_rate
 
     m = norm_tr.shape[0]
-    sig0 = material.flow_stress(eps_n, 0.0, T)
+    everything = np.arange(m)
     lo = np.zeros(m)
+    R_lo, dR_lo = residual(lo, everything)[:2]
     hi = norm_tr / (2.0 * mu_bar)
-    x = (norm_tr - SQRT23 * sig0) / (2.0 * mu_bar)
+    x = np.minimum(R_lo / (2.0 * mu_bar), hi)
     d_eps_out = np.zeros(m)
     d_rate_out = np.zeros(m)
-    active = np.arange(m)
+    active = everything
     for _ in range(max_iter):
         xa = x[active]
         R, dR, d_eps, d_rate = residual(xa, active)
         done = (np.abs(R) <= tol * norm_tr[active]) | (hi[active] - lo[active] <= 4e-16 * hi[active])
         d_eps_out[active] = d_eps
         d_rate_out[active] = d_rate
-        lo[active] = np.where(R > 0.0, xa, lo[active])
+        up = R > 0.0
+        lo[active] = np.where(up, xa, lo[active])
+        R_lo[active] = np.where(up, R, R_lo[active])
+        dR_lo[active] = np.where(up, dR, dR_lo[active])
         hi[active] = np.where(R < 0.0, xa, hi[active])
+        la, ha = lo[active], hi[active]
         step = xa - R / dR
-        outside = ~((step > lo[active]) & (step < hi[active]))
-        step = np.where(outside, 0.5 * (lo[active] + hi[active]), step)
+        bad = ~((step > la) & (step < ha))                  # also catches NaN
+        step = np.where(bad, la - R_lo[active] / dR_lo[active], step)
+        bad = ~((step > la) & (step < ha))
+        step = np.where(bad, 0.5 * (la + ha), step)
         x[active] = np.where(done, xa, step)
         active = active[~done]
         if active.size == 0:
@@ -259,14 +268,16 @@ def return_mapping(f, state: MaterialState, T, dt: float, material: "JohnsonCook
 
     # 1. volume update and isochoric trial state
     J = state.J * det_f
-    fbar = f * (det_f ** (-1.0 / 3.0))[:, None, None]
-    b = state.be_bar
-    b2 = np.empty((n, 2, 2))
-    b2[:, 0, 0], b2[:, 1, 1] = b[:, 0], b[:, 1]
-    b2[:, 0, 1] = b2[:, 1, 0] = b[:, 2]
-    btr2 = np.einsum("nij,njk,nlk->nil", fbar, b2, fbar)
-    b_tr = np.stack([btr2[:, 0, 0], btr2[:, 1, 1], btr2[:, 0, 1],
-                     det_f ** (-2.0 / 3.0) * b[:, 3]], axis=1)   # f̄_zz = det(f)^(-1/3)
+    # b̄ᵉ_tr = det(f)^(-2/3) f b̄ᵉ_n fᵀ written out by components (f_zz = 1, so the zz
+    # component is only rescaled); ~5x faster than a three-operand einsum
+    f11, f12, f21, f22 = f[:, 0, 0], f[:, 0, 1], f[:, 1, 0], f[:, 1, 1]
+    bxx, byy, bxy, bzz = state.be_bar.T
+    scale = det_f ** (-2.0 / 3.0)
+    b_tr = np.stack([
+        f11 * (f11 * bxx + f12 * bxy) + f12 * (f11 * bxy + f12 * byy),
+        f21 * (f21 * bxx + f22 * bxy) + f22 * (f21 * bxy + f22 * byy),
+        f11 * (f21 * bxx + f22 * bxy) + f12 * (f21 * bxy + f22 * byy),
+        bzz], axis=1) * scale[:, None]
 
     # 2. trial deviatoric stress
     I_bar = (b_tr[:, 0] + b_tr[:, 1] + b_tr[:, 3]) / 3.0
