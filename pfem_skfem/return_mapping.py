@@ -374,12 +374,15 @@ def spatial_tangent(result: ReturnMapping, material: "JohnsonCook",
         β3 = 1/β0 − β1 + β2,  β4 = (1/β0 − β1) ‖s_tr‖/μ̄
         c̄ = (1 − β1) c̄_tr − 2μ̄ β3 n⊗n − 2μ̄ β4 n⊗dev(n²)
 
-    (elastic points: c̄ = c̄_tr with s_tr = s). Two deliberate differences from the printed box,
-    both required for the Lie-derivative identity above (checked by finite differences in
-    tests/test_material.py): β4 carries ``− β1`` instead of ``− 1`` (the Oldroyd rate of ‖s_tr‖
-    contains 2‖s_tr‖ dev(n²) : d, which the box drops together with part of −2‖s‖ n⊗dev(n²)), and
-    the n⊗dev(n²) term is *not* symmetrized. Hence the plastic moduli are in general not major
-    symmetric, even rate independent and without hardening; the elastic ones are.
+    (elastic points: c̄ = c̄_tr with s_tr = s). This was derived here by linearizing Box 9.1
+    (d‖s_tr‖ = (2μ̄ n + 2‖s_tr‖ dev(n²)) : d, dμ̄ = ⅔ s_tr : d, dΔγ from the consistency
+    condition) and differs from the form usually quoted for Box 9.2 in two places:
+    β4 has ``− β1`` where that form has ``− 1``, and the n⊗dev(n²) term is *not* symmetrized.
+    Both are needed for the Lie-derivative identity above: tests/test_material.py checks it by
+    central finite differences (errors ~1e-8); the quoted form is off by 3–100 % in that test.
+    As a result the plastic moduli are in general not major symmetric (the skew part is
+    O(‖s‖/μ̄) ≈ 1 % of the deviatoric moduli), even rate independent and without hardening;
+    the elastic ones are symmetric. Use a nonsymmetric linear solver.
     """
     if formulation not in ("irreducible", "mixed"):
         raise ValueError(f"formulation must be 'irreducible' or 'mixed', got {formulation!r}")
