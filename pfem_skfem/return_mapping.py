@@ -379,7 +379,7 @@ def spatial_tangent(result: ReturnMapping, material: "JohnsonCook",
     condition) and differs from the form usually quoted for Box 9.2 in two places:
     β4 has ``− β1`` where that form has ``− 1``, and the n⊗dev(n²) term is *not* symmetrized.
     Both are needed for the Lie-derivative identity above: tests/test_material.py checks it by
-    central finite differences (errors ~1e-8); the quoted form is off by 3–100 % in that test.
+    central finite differences (errors ~1e-8); the quoted form misses it by 3 % to over 100 %.
     As a result the plastic moduli are in general not major symmetric (the skew part is
     O(‖s‖/μ̄) ≈ 1 % of the deviatoric moduli), even rate independent and without hardening;
     the elastic ones are symmetric. Use a nonsymmetric linear solver.
