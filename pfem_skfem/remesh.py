@@ -229,6 +229,10 @@ def lumped_mass(mesh: MeshTri, density: float | np.ndarray) -> np.ndarray:
 class RemeshRecord:
     """What one remesh did. Areas in mm², times in s.
 
+    ``n_inserted`` counts the inserted particles that survived the removal step (a candidate
+    closer than ``h_min`` to another particle is dropped first); ``n_removed_interior`` counts old
+    interior particles removed; ``n_merged_duplicates`` coincident particles merged into one.
+
     ``area_before`` is the area enclosed by the incoming boundary segments, ``area_after`` the area
     of the new mesh; ``boundary_area_change`` is the part of the difference caused, by design, by
     removing boundary particles on nearly straight stretches (exactly zero when

@@ -5,6 +5,10 @@ curling back over it, leaving an open gap (and the "eye" of the curl) between ch
 """
 
 import logging
+import os
+import subprocess
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -338,3 +342,15 @@ def test_cadence_quality_triggers():
     inverted[1, 2] = -0.5             # node 2 below the edge 0-1: element 0 turns clockwise
     assert c.reason(inverted, t) == "inverted"
     assert RemeshCadence(travel=1.0, min_quality=-1).reason(inverted, t) is None
+
+
+def test_tutorial_runs_quick(tmp_path):
+    """The tutorial runs headless in quick mode and writes its figures."""
+    script = Path(__file__).resolve().parents[1] / "tutorials" / "05_pfem_remeshing.py"
+    env = dict(os.environ, PFEM_TUTORIAL_QUICK="1", PFEM_TUTORIAL_OUT=str(tmp_path),
+               MPLBACKEND="Agg")
+    out = subprocess.run([sys.executable, str(script)], env=env, cwd=tmp_path,
+                         capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert "max |relative area change|" in out.stdout
+    assert len(list(tmp_path.glob("05_*.png"))) == 3
