@@ -229,8 +229,9 @@ def lumped_mass(mesh: MeshTri, density: float | np.ndarray) -> np.ndarray:
 class RemeshRecord:
     """What one remesh did. Areas in mm², times in s.
 
-    ``n_inserted`` counts the inserted particles that survived the removal step (a candidate
-    closer than ``h_min`` to another particle is dropped first); ``n_removed_interior`` counts old
+    ``n_inserted`` counts the inserted particles that survived the removal step,
+    ``n_insert_rejected`` the candidates it dropped (closer than ``h_min`` to another particle:
+    they go first); ``n_removed_interior`` counts old
     interior particles removed; ``n_merged_duplicates`` coincident particles merged into one.
 
     ``area_before`` is the area enclosed by the incoming boundary segments, ``area_after`` the area
@@ -243,6 +244,7 @@ class RemeshRecord:
     n_nodes_before: int
     n_elements_before: int
     n_inserted: int
+    n_insert_rejected: int
     n_removed_interior: int
     n_removed_boundary: int
     n_merged_duplicates: int
@@ -588,7 +590,7 @@ def remesh(points: np.ndarray, segments: np.ndarray, element_fields: dict, nodal
     -----
     Removal order: inserted particles, then interior particles, then removable boundary particles;
     so after removal no two particles are closer than ``h_min`` unless both are boundary particles
-    at corners (or boundary particles with ``keep_boundary=True``). Particles that end up outside
+    that must stay (at corners or on curved stretches, or any with ``keep_boundary=True``). Particles that end up outside
     the boundary (not in any triangle) are dropped with a warning and counted in
     ``record.n_orphans``.
     """
@@ -695,7 +697,8 @@ def remesh(points: np.ndarray, segments: np.ndarray, element_fields: dict, nodal
                        "%.3g mm²", area_before, area_after, d_area)
     record = RemeshRecord(
         n_nodes_before=n_old, n_elements_before=ne_old, n_inserted=int(np.sum(~from_old)),
-        n_removed_interior=int(removed[0] + removed[1]), n_removed_boundary=int(removed[2]),
+        n_insert_rejected=int(removed[0]), n_removed_interior=int(removed[1]),
+        n_removed_boundary=int(removed[2]),
         n_merged_duplicates=n_merged, n_orphans=n_orphans, n_nodes=keep.size,
         n_elements=t_new.shape[1], area_before=area_before, area_after=area_after,
         boundary_area_change=d_area, min_quality=float(element_quality(x_new, t_new, areas).min()),
