@@ -294,7 +294,7 @@ def predictor_corrector(x_pred, v_pred, a_pred, h, tool: Tool, candidates=None, 
       weight h². Here the node is placed on the surface at the end of *this* step, so the weight is
       h²/2 and the factor is 2/h². This is also the factor that gives the right force: a node
       pressed against the tool by a steady acceleration f (|v_rel·n| = 0 at the start of the step)
-      penetrates by h² f/2 per step, and m a_corr = m f exactly; 1/h² would report m f/2 (tested).
+      penetrates by h² f/2 per step, and m a_corr = m f exactly (tested); 1/h² would report m f/2.
     * **velocity**: the approaching part of the normal velocity relative to the (moving) tool is
       removed, ``v_corr = v_pred − min((v_pred − V_tool)·n, 0) n``; the tangential velocity is kept
       when frictionless. A node that penetrated but already separates keeps its velocity (the

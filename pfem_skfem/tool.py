@@ -106,6 +106,15 @@ class Tool:
     -----
     Instances are immutable; :meth:`position` and :meth:`moved` return translated copies.
     The module docstring derives the regions used by :meth:`closest`.
+
+    Examples
+    --------
+    >>> tool = Tool.from_cut(0.5, 0.1, x_tip=1.9, radius=0.025, speed=1000.0)
+    >>> g, region, n, q = tool.closest([[1.9, 0.39], [1.85, 0.45]])
+    >>> [round(float(v), 12) for v in g], [Region(r).name for r in region]
+    ([0.01, 0.025], ['ARC', 'RAKE'])
+    >>> tool.position(1e-4).lowest_point.round(12).tolist()
+    [1.8, 0.4]
     """
 
     rake_angle: float = 0.0
