@@ -1,0 +1,288 @@
+"""Explicit scheme: central difference with lumped mass, staggered with forward-Euler heat.
+
+Paper Sect. 2.4.3 and 3.2 (Eqs. 44–47, 69–75). One step from t_n to t_{n+1} = t_n + h:
+
+1. predictor (Eq. 70): x_{n+1} = x_n + h v_n + h²/2 a_n; prescribed velocities on Dirichlet DOFs;
+2. contact (Sect. 6): the contact hook projects predicted positions that penetrate the tool back
+   onto its surface (predictor–corrector; no penalty stiffness, so it does not limit h);
+3. relative deformation gradient f = ∂x_{n+1}/∂x_n and return mapping at θ_n (isothermal split);
+4. pressure (Eq. 74, mixed only): (M_p + M_stab) p_{n+1} = F_vol(u_{n+1}) — the matrix is constant
+   between remeshes (it is integrated over dV₀), so it is factorized once per mesh;
+5. acceleration (Eq. 72): a_{n+1} = M_L⁻¹ (f_ext − P_u(u_{n+1}, p_{n+1}));
+6. velocity (Eq. 73): v_{n+1} = v_n + h/2 (a_n + a_{n+1});
+7. heat (Eq. 75): θ_{n+1} = θ_n + h M_θ,L⁻¹ (f_θ − K_θ θ_n).
+
+Pressure ordering — a deliberate departure from the paper. The paper (and DESIGN.md §5) evaluates
+the acceleration with the pressure of the previous step, P_u(u_{n+1}, p_n), and solves Eq. 74
+afterwards. That lag makes the scheme unstable at *any* step size: for one mode with deviatoric
+and volumetric frequencies ω_d, ω_v the recurrence u_{n+1} − 2u_n + u_{n−1} = −h²(ω_d² u_n + ω_v² u_{n−1})
+has characteristic roots whose product is 1 + (ω_v h)² > 1, so the highest volumetric modes grow by
+≈ √(1 + (ω_v h)²) per step (an elastic strip at the stable step inverts elements within ~150
+steps; ``tests/test_integrators.py::test_lagged_pressure_is_unstable``). Solving Eq. 74 *before*
+Eq. 72 costs the same single solve per step and gives ordinary central-difference stability with the
+projected bulk stiffness, which is below the irreducible one. The paper's ordering stays available
+(``lagged_pressure=True``) for comparison.
+
+Design decision (the paper corrects contact nodes after step 5): we correct the predicted position
+*before* the stress update, so the material sees the position the node actually ends the step at
+and no strain is lost. The correction a_corr = −g_N n / h² is a force m·a_corr acting at t_n: it is
+added to a_n and (retroactively) h/2·a_corr to v_n, which in the central-difference predictor moves
+the node by h²·a_corr, exactly onto the tool surface. The contact force of the step is m·a_corr.
+
+Stability: Eq. 69 (h = C l /√(E/ρ), l the minimum particle distance) ignores that the dilatational
+wave speed √((κ + 4μ/3)/ρ) is ≈ 1.16·√(E/ρ) for ν = 0.3. :func:`stable_time_step` reports it and
+the element-based bound h = C·2/max_e ω_e (Irons: the largest element eigenfrequency with lumped
+mass bounds the global one from above), and the scheme uses the smaller of the two unless asked for
+the paper's rule. An energy-balance check (Belytschko, Liu & Moran, Sect. 6.2.3) stops a run whose
+step was too large before it produces garbage.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Iterator, Protocol
+
+import numpy as np
+import scipy.sparse.linalg as spla
+
+from . import kinematics
+from .material import return_mapping, mixed_cauchy
+from .problem import NumericalFailure, Problem, State
+from . import pressure as pressure_ops
+from . import thermal as thermal_ops
+
+__all__ = ["StableStep", "stable_time_step", "ExplicitContact", "evolve", "ExplicitIntegrator"]
+
+
+@dataclass(frozen=True)
+class StableStep:
+    """Stable time-step estimates (s).
+
+    ``paper``: Eq. 69, C·l/√(E/ρ) with l the minimum particle (edge) distance.
+    ``element``: C·2/max_e ω_e, the element eigenvalue bound with lumped mass and the dilatational
+    wave speed (P1 plane strain, tangent = elastic moduli).
+    ``used``: the one the integrator takes (min of both unless ``rule == "paper"``).
+    """
+
+    paper: float
+    element: float
+    used: float
+    min_distance: float
+    rule: str
+
+
+def _element_max_frequency(x: np.ndarray, t: np.ndarray, lam: float, mu: float, rho: float) -> np.ndarray:
+    """Largest eigenfrequency ω (rad/s) of every P1 element with row-sum lumped mass ρA/3 per node."""
+    grads, areas = kinematics.element_gradients(x, t)
+    ne = t.shape[0]
+    B = np.zeros((ne, 3, 6))
+    B[:, 0, 0::2] = grads[:, :, 0]
+    B[:, 1, 1::2] = grads[:, :, 1]
+    B[:, 2, 0::2] = grads[:, :, 1]
+    B[:, 2, 1::2] = grads[:, :, 0]
+    D = np.array([[lam + 2 * mu, lam, 0.0], [lam, lam + 2 * mu, 0.0], [0.0, 0.0, mu]])
+    K = np.einsum("eik,ij,ejl->ekl", B, D, B) * np.abs(areas)[:, None, None]
+    m = rho * np.abs(areas) / 3.0
+    eig_max = np.linalg.eigvalsh(K / m[:, None, None])[:, -1]
+    return np.sqrt(np.maximum(eig_max, 0.0))
+
+
+def stable_time_step(problem: Problem, x: np.ndarray, cfl: float = 0.8, rule: str = "min") -> StableStep:
+    """Stable central-difference step on the mesh at positions ``x``.
+
+    Parameters
+    ----------
+    cfl
+        Safety factor C of Eq. 69, 0 < C ≤ 1 (paper: 0.8).
+    rule
+        ``"min"`` (default: the smaller of the paper's and the element estimate), ``"paper"``
+        (Eq. 69 only) or ``"element"``.
+    """
+    if not 0.0 < cfl <= 1.0:
+        raise ValueError(f"cfl must lie in (0, 1], got {cfl}")
+    if rule not in ("min", "paper", "element"):
+        raise ValueError(f"rule must be 'min', 'paper' or 'element', got {rule!r}")
+    mat = problem.material
+    t = problem.triangles
+    edges = np.concatenate([t[:, [0, 1]], t[:, [1, 2]], t[:, [2, 0]]])
+    l_min = float(np.min(np.linalg.norm(x[edges[:, 0]] - x[edges[:, 1]], axis=1)))
+    h_paper = cfl * l_min / np.sqrt(mat.E / mat.density)
+    omega = _element_max_frequency(x, t, mat.lame_lambda, mat.mu, mat.density)
+    h_elem = cfl * 2.0 / float(omega.max())
+    used = {"min": min(h_paper, h_elem), "paper": h_paper, "element": h_elem}[rule]
+    return StableStep(paper=h_paper, element=h_elem, used=used, min_distance=l_min, rule=rule)
+
+
+class ExplicitContact(Protocol):
+    """What the explicit scheme asks of a contact model (the predictor–corrector of Sect. 6)."""
+
+    def correction(self, x_pred: np.ndarray, dt: float, t_new: float, mass: np.ndarray) -> np.ndarray:
+        """Acceleration correction a_corr (nnodes, 2), mm/s², zero for nodes not in contact.
+
+        ``x_pred`` are the predicted positions at ``t_new``; a node with gap g_N < 0 (penetration)
+        gets a_corr = −g_N n / dt² (n the tool's outward normal), which moves it onto the tool
+        surface at the tool position of ``t_new``.
+        """
+        ...
+
+
+class ExplicitIntegrator:
+    """Central-difference stepper on one mesh; everything mesh-dependent is built in ``__init__``.
+
+    Use :func:`evolve` for the generator interface. After a remesh, build a new integrator.
+    """
+
+    def __init__(self, problem: Problem, state: State, dt: float, *, contact: ExplicitContact | None = None,
+                 energy_tolerance: float = 0.05, lagged_pressure: bool = False):
+        if not dt > 0.0:
+            raise ValueError(f"dt must be > 0, got {dt}")
+        self.problem = problem
+        self.dt = float(dt)
+        self.contact = contact
+        self.energy_tolerance = energy_tolerance
+        self.lagged_pressure = lagged_pressure
+        t = problem.triangles
+        self.nnodes = state.x.shape[0]
+        self.dV0 = problem.reference_volumes(state)
+        rho = problem.material.density
+        # Lagrangian lumped mass: ρ dV₀/3 per vertex (row-sum of the consistent P1 mass).
+        self.mass = kinematics.nodal_scalar_load(self.dV0, t, np.full(problem.nelem, rho), self.nnodes)
+        self.free = np.ones(2 * self.nnodes, dtype=bool)
+        self.dir_dofs = problem.dirichlet_dofs()
+        self.free[self.dir_dofs] = False
+        self.pressure = pressure_ops.PressureProjection(problem, state, self.dV0) if problem.mixed else None
+        self.heat = thermal_ops.ExplicitHeat(problem, state, self.dV0) if problem.thermal else None
+        # energy bookkeeping (Belytschko's energy balance), reset per mesh. Kinetic energy counts
+        # the free DOFs only: the supports' own motion is imposed, their reaction does the work.
+        self._mass_free = np.repeat(self.mass, 2) * self.free
+        grads, areas = kinematics.element_gradients(state.x, t)
+        self._f_int_prev = kinematics.internal_force(grads, areas, t, state.stress, self.nnodes)
+        self._f_ext_prev = self._external_with_reaction(self._f_int_prev, self.mass[:, None] * problem.body_force)
+        self._ke0 = self.kinetic_energy(state.v)
+        self.w_int = 0.0
+        self.w_ext = 0.0
+        self._steps_on_mesh = 0
+
+    def kinetic_energy(self, v: np.ndarray) -> float:
+        """½ Σ m v² over the free DOFs (mJ per mm thickness)."""
+        vf = v.reshape(-1)
+        return 0.5 * float(np.sum(self._mass_free * vf * vf))
+
+    def _external_with_reaction(self, f_int: np.ndarray, f_ext: np.ndarray) -> np.ndarray:
+        """External force plus the support reactions (= f_int − f_ext at prescribed DOFs)."""
+        total = f_ext.copy()
+        tf = total.reshape(-1)
+        tf[self.dir_dofs] = f_int.reshape(-1)[self.dir_dofs]
+        return total
+
+    def step(self, s: State) -> State:
+        """Advance one step; raises :class:`NumericalFailure` on NaN, inversion or energy blow-up."""
+        p = self.problem
+        h = self.dt
+        t_new = s.t + h
+        t = p.triangles
+        x_n = s.x
+        # 1. predictor (Eq. 70)
+        x_new = x_n + h * s.v + 0.5 * h * h * s.a
+        v_d = p.dirichlet_velocity(s.t + 0.5 * h)
+        xf = x_new.reshape(-1)
+        xf[self.dir_dofs] = x_n.reshape(-1)[self.dir_dofs] + h * v_d
+        # 2. contact correction of the prediction (Sect. 6): the tool's force acts at t_n, so it adds
+        #    a_corr to a_n and h/2·a_corr to v_n retroactively; the predictor then moves the node by
+        #    h²·a_corr more, which lands it on the tool surface for a_corr = −g_N n / h².
+        contact_force = np.zeros_like(x_new)
+        v_half = s.v + 0.5 * h * s.a
+        if self.contact is not None:
+            a_corr = self.contact.correction(x_new, h, t_new, self.mass)
+            acf = a_corr.reshape(-1)
+            acf[self.dir_dofs] = 0.0
+            x_new = x_new + h * h * a_corr
+            v_half = v_half + h * a_corr
+            contact_force = self.mass[:, None] * a_corr
+        # 3. kinematics and return mapping at θ_n
+        grads_n, _ = kinematics.element_gradients(x_n, t)
+        f = kinematics.relative_deformation_gradient(grads_n, x_new, t)
+        grads, areas = kinematics.element_gradients(x_new, t)
+        if not np.all(areas > 0.0):
+            bad = np.flatnonzero(~(areas > 0.0))
+            raise NumericalFailure(f"inverted element(s) {bad[:5].tolist()}", step=s.step + 1, time=t_new, last_good=s)
+        T_elem = s.T[t].mean(axis=1)
+        rm = return_mapping(f, s.material, T_elem, h, p.material, rate_dependent=p.rate_dependent)
+        if p.mixed:
+            if self.lagged_pressure:
+                p_new = s.p
+                p_elem = s.p[t].mean(axis=1)
+            else:
+                # 4. the pressure of u_{n+1} before the acceleration (see the module docstring)
+                p_new = self.pressure.solve(rm.state.J)
+                p_elem = p_new[t].mean(axis=1)
+            sigma = mixed_cauchy(rm, p_elem)
+        else:
+            p_new = s.p
+            sigma = rm.cauchy
+        # 5. acceleration (Eq. 72)
+        f_int = kinematics.internal_force(grads, areas, t, sigma, self.nnodes)
+        f_ext = self.mass[:, None] * p.body_force[None, :]
+        a_new = (f_ext - f_int) / self.mass[:, None]
+        af = a_new.reshape(-1)
+        af[self.dir_dofs] = 0.0
+        # 6. velocity (Eq. 73)
+        v_new = v_half + 0.5 * h * a_new
+        vf = v_new.reshape(-1)
+        vf[self.dir_dofs] = p.dirichlet_velocity(t_new)
+        # paper ordering (lagged_pressure=True): Eq. 74 after the acceleration, used next step
+        if p.mixed and self.lagged_pressure:
+            p_new = self.pressure.solve(rm.state.J)
+        # 7. heat (Eq. 75)
+        if self.heat is not None:
+            T_new = self.heat.step(s.T, grads, areas, rm.heat_source, h)
+        else:
+            T_new = s.T
+        new = State(
+            t=t_new, step=s.step + 1, x=x_new, u=s.u + (x_new - x_n), v=v_new, a=a_new, p=p_new,
+            T=T_new, material=rm.state, stress=sigma, eps_p_rate=rm.eps_p_rate,
+            heat_source=rm.heat_source, contact_force=contact_force, dt=h,
+        )
+        self._check(s, new, f_int, f_ext + contact_force)
+        return new
+
+    def _check(self, old: State, new: State, f_int: np.ndarray, f_ext: np.ndarray):
+        """NaN and energy-balance checks; the reaction of supports counts as external work."""
+        if not (np.all(np.isfinite(new.x)) and np.all(np.isfinite(new.v)) and np.all(np.isfinite(new.p))):
+            raise NumericalFailure("non-finite displacement, velocity or pressure", step=new.step,
+                                   time=new.t, last_good=old)
+        du = new.x - old.x
+        f_ext_total = self._external_with_reaction(f_int, f_ext)
+        self.w_int += 0.5 * float(np.sum(du * (self._f_int_prev + f_int)))
+        self.w_ext += 0.5 * float(np.sum(du * (self._f_ext_prev + f_ext_total)))
+        self._f_int_prev, self._f_ext_prev = f_int, f_ext_total
+        ke = self.kinetic_energy(new.v)
+        imbalance = abs(ke - self._ke0 + self.w_int - self.w_ext)
+        scale = max(ke, abs(self.w_int), abs(self.w_ext), self._ke0)
+        self._steps_on_mesh += 1
+        # the first steps after a sudden start carry an O(h) start-up imbalance (≈10 % at step 1,
+        # < 1 % by step 10 for an impulsive velocity); an unstable mode grows without bound
+        if self._steps_on_mesh > 10 and scale > 0.0 and imbalance > self.energy_tolerance * scale \
+                and imbalance > 1e-15:
+            raise NumericalFailure(
+                f"energy balance violated: |ΔKE + W_int − W_ext| = {imbalance:.3e} mJ is "
+                f"{imbalance / scale:.1%} of the largest energy term (tolerance "
+                f"{self.energy_tolerance:.0%}); the time step {self.dt:.3e} s is probably above "
+                f"the stable step", step=new.step, time=new.t, last_good=old)
+
+
+def evolve(problem: Problem, state: State, dt: float, nsteps: int, *,
+           contact: ExplicitContact | None = None, energy_tolerance: float = 0.05,
+           lagged_pressure: bool = False) -> Iterator[State]:
+    """Generator: yield the state after each of ``nsteps`` central-difference steps of size ``dt``.
+
+    >>> # for s in evolve(problem, state0, dt, 1000): ...
+    """
+    if nsteps < 0:
+        raise ValueError(f"nsteps must be >= 0, got {nsteps}")
+    stepper = ExplicitIntegrator(problem, state, dt, contact=contact, energy_tolerance=energy_tolerance,
+                                 lagged_pressure=lagged_pressure)
+    s = state
+    for _ in range(nsteps):
+        s = stepper.step(s)
+        yield s

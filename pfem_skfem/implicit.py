@@ -1,0 +1,368 @@
+"""Implicit scheme: trapezoidal Newmark with a monolithic u–p Newton, staggered with backward-Euler heat.
+
+Paper Sect. 2.4.2 and 3.1 (Eqs. 30–43, 60–68). Per step t_n → t_{n+1} = t_n + h, with the unknown
+positions x_{n+1} (displacement increment ū = x_{n+1} − x_n) and, for the mixed formulation, the
+nodal pressure p_{n+1}:
+
+    R_u = M a_{n+1} + P_u(x_{n+1}, p_{n+1}) − f_ext − f_contact(x_{n+1}) = 0,
+          a_{n+1} = 4/h² ū − 4/h v_n − a_n              (β = 1/4, γ = 1/2, Eq. 31)
+    R_p = (M_p + M_stab) p_{n+1} − F_vol(J_{n+1}) = 0   (Eq. 35b)
+
+Newton matrix (Eq. 36/60):
+
+    [ 4/h² M + K_mat + K_geo + K_c    K_up        ] [Δū]   [−R_u]
+    [ −K_pu                           M_p + M_stab] [Δp] = [−R_p]
+
+with the consistent (Box 9.2 / App. B) moduli from :func:`pfem_skfem.material.spatial_tangent`,
+the consistent mass, a line search on the update (Eq. 61), a sparse direct solve and the
+convergence tests Eqs. 63–64 (TOL = 1e-4). The thermal step (Eq. 65) follows on x_{n+1}.
+
+The scikit-fem bases are built once per mesh, on the positions X the integrator is created with;
+every form receives F = ∂x/∂X, and the return mapping the relative gradient f = F_{n+1} F_n⁻¹.
+
+A step whose Newton does not converge (or that inverts an element) is cut in half and retried, at
+most ``max_cuts`` times; then :class:`pfem_skfem.problem.NumericalFailure` names the step, the time
+and the residual history. An unconverged step is never accepted.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Iterator, Protocol
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+from . import forms, kinematics
+from .material import mixed_cauchy, return_mapping, spatial_tangent
+from .pressure import _mesh, volumetric_load
+from .problem import NumericalFailure, Problem, State
+from .thermal import ImplicitHeat
+
+__all__ = ["ImplicitContact", "NewtonOptions", "ImplicitIntegrator", "evolve"]
+
+
+class ImplicitContact(Protocol):
+    """What the implicit scheme asks of a contact model (penalty, Sect. 6, Eq. 86)."""
+
+    def penalty(self, x: np.ndarray, dt: float, t_new: float, mass: np.ndarray
+                ) -> tuple[np.ndarray, sp.spmatrix]:
+        """Return (force on the workpiece (nnodes, 2) in N, stiffness −∂force/∂x (2n × 2n) in N/mm)."""
+        ...
+
+
+@dataclass(frozen=True)
+class NewtonOptions:
+    """Newton controls of the mechanical step.
+
+    tol
+        TOL_u = TOL_p of Eqs. 63–64 (paper 1e-4).
+    max_iterations
+        Newton iterations before the step is cut.
+    max_cuts
+        Step halvings before the run stops.
+    line_search
+        Use the Matthies–Strang line search on s(γ) = Δ·R(x + γΔ) (Eq. 61).
+    """
+
+    tol: float = 1e-4
+    max_iterations: int = 15
+    max_cuts: int = 6
+    line_search: bool = True
+
+    def __post_init__(self):
+        if not 0.0 < self.tol < 1.0:
+            raise ValueError(f"NewtonOptions.tol must lie in (0, 1), got {self.tol}")
+        if self.max_iterations < 1:
+            raise ValueError(f"NewtonOptions.max_iterations must be >= 1, got {self.max_iterations}")
+        if self.max_cuts < 0:
+            raise ValueError(f"NewtonOptions.max_cuts must be >= 0, got {self.max_cuts}")
+
+
+class _NotConverged(Exception):
+    def __init__(self, reason: str, history: list):
+        super().__init__(reason)
+        self.reason = reason
+        self.history = history
+
+
+@dataclass
+class _Evaluation:
+    """Everything the residual evaluation at one iterate produces."""
+
+    R: np.ndarray
+    norms: dict
+    rm: object
+    sigma: np.ndarray
+    F: np.ndarray
+    J_new: np.ndarray
+    a_new: np.ndarray
+    contact_force: np.ndarray
+    contact_stiffness: object
+    p_elem: np.ndarray
+
+
+class ImplicitIntegrator:
+    """Trapezoidal Newton stepper on one mesh (build a new one after each remesh)."""
+
+    def __init__(self, problem: Problem, state: State, *, contact: ImplicitContact | None = None,
+                 options: NewtonOptions = NewtonOptions(), thermal_tol: float = 1e-4):
+        self.problem = problem
+        self.contact = contact
+        self.options = options
+        t = problem.triangles
+        self.t = t
+        self.nn = state.x.shape[0]
+        self.X = state.x.copy()
+        self.bases = forms.build_bases(_mesh(self.X, t))
+        self.grads_X, areas_X = kinematics.element_gradients(self.X, t)
+        mat = problem.material
+        J_X = state.material.J
+        self.dV0 = areas_X / J_X
+        # Lagrangian consistent mass ∫ρ₀ NN dV₀ and lumped mass (for contact penalties)
+        self.M = forms.mass_matrix(self.bases, mat.density / J_X).tocsr()
+        self.mass_node = kinematics.nodal_scalar_load(self.dV0, t, np.full(problem.nelem, mat.density), self.nn)
+        nu = 2 * self.nn
+        self.nu = nu
+        self.np_ = self.nn if problem.mixed else 0
+        if problem.mixed:
+            self.Mpp = (forms.pressure_mass(self.bases, mat.kappa, J=J_X)
+                        + forms.stabilization_matrix(self.bases, mat.mu, J=J_X,
+                                                     alpha=problem.stabilization_alpha)).tocsr()
+        dir_dofs = problem.dirichlet_dofs()
+        free_u = np.ones(nu, dtype=bool)
+        free_u[dir_dofs] = False
+        self.dir_dofs = dir_dofs
+        self.free = np.concatenate([free_u, np.ones(self.np_, dtype=bool)])
+        self.free_idx = np.flatnonzero(self.free)
+        self.heat = ImplicitHeat(problem, state, self.dV0, tol=thermal_tol) if problem.thermal else None
+
+    # ------------------------------------------------------------------ residual and tangent
+    def _evaluate(self, s: State, x: np.ndarray, p: np.ndarray, h: float, t_new: float, F_n_inv) -> _Evaluation:
+        prob = self.problem
+        t = self.t
+        F = kinematics.relative_deformation_gradient(self.grads_X, x, t)
+        detF = F[:, 0, 0] * F[:, 1, 1] - F[:, 0, 1] * F[:, 1, 0]
+        if not np.all(detF > 0.0):
+            raise _NotConverged(f"inverted element(s) {np.flatnonzero(~(detF > 0))[:5].tolist()}", [])
+        f_rel = np.einsum("eij,ejk->eik", F, F_n_inv)
+        T_elem = s.T[t].mean(axis=1)
+        rm = return_mapping(f_rel, s.material, T_elem, h, prob.material, rate_dependent=prob.rate_dependent)
+        if prob.mixed:
+            p_elem = p[t].mean(axis=1)
+            sigma = mixed_cauchy(rm, p_elem)
+        else:
+            p_elem = None
+            sigma = rm.cauchy
+        grads, areas = kinematics.element_gradients(x, t)
+        P_u = kinematics.internal_force(grads, areas, t, sigma, self.nn).reshape(-1)
+        du = (x - s.x).reshape(-1)
+        a_new = 4.0 / h**2 * du - 4.0 / h * s.v.reshape(-1) - s.a.reshape(-1)
+        Ma = self.M @ a_new
+        f_ext = np.repeat(self.mass_node, 2) * np.tile(prob.body_force, self.nn)
+        contact_force = np.zeros(self.nu)
+        Kc = None
+        if self.contact is not None:
+            cf, Kc = self.contact.penalty(x, h, t_new, self.mass_node)
+            contact_force = cf.reshape(-1)
+        R_u = Ma + P_u - f_ext - contact_force
+        fu = ~np.isin(np.arange(self.nu), self.dir_dofs)
+        norms = {"R_u": np.linalg.norm(R_u[fu]),
+                 "scale_u": max(np.linalg.norm(Ma[fu]), np.linalg.norm(P_u[fu]),
+                                np.linalg.norm((f_ext + contact_force)[fu]))}
+        J_new = rm.state.J
+        if prob.mixed:
+            Fvol = volumetric_load(self.dV0, t, J_new, self.nn)
+            Mp_p = self.Mpp @ p
+            R_p = Mp_p - Fvol
+            norms["R_p"] = np.linalg.norm(R_p)
+            norms["scale_p"] = max(np.linalg.norm(Mp_p), np.linalg.norm(Fvol))
+            R = np.concatenate([R_u, R_p])
+        else:
+            R = R_u
+        if not np.all(np.isfinite(R)):
+            raise _NotConverged("non-finite residual", [])
+        return _Evaluation(R, norms, rm, sigma, F, J_new, a_new, contact_force, Kc, p_elem)
+
+    def _tangent(self, ev: _Evaluation, h: float) -> sp.csc_matrix:
+        prob = self.problem
+        b = self.bases
+        form = "mixed" if prob.mixed else "irreducible"
+        c = spatial_tangent(ev.rm, prob.material, formulation=form, pressure=ev.p_elem)
+        Kuu = (4.0 / h**2) * self.M + forms.tangent_stiffness(b, c, ev.sigma, F=ev.F)
+        if ev.contact_stiffness is not None:
+            Kuu = Kuu + ev.contact_stiffness
+        if prob.mixed:
+            Kup = forms.up_coupling(b, F=ev.F)
+            Kpu = forms.pu_coupling(b, ev.J_new, F=ev.F)
+            A = sp.bmat([[Kuu, Kup], [-Kpu, self.Mpp]], format="csr")
+        else:
+            A = Kuu.tocsr()
+        return A[self.free_idx][:, self.free_idx].tocsc()
+
+    # ------------------------------------------------------------------ one step
+    def _try_step(self, s: State, h: float) -> State:
+        prob = self.problem
+        opt = self.options
+        t_new = s.t + h
+        F_n = kinematics.relative_deformation_gradient(self.grads_X, s.x, self.t)
+        F_n_inv = np.linalg.inv(F_n)
+        # predictor: ū = 0 (paper's initialization) except the prescribed DOFs (trapezoidal rule)
+        x = s.x.copy()
+        xf = x.reshape(-1)
+        v_d = 0.5 * (prob.dirichlet_velocity(s.t) + prob.dirichlet_velocity(t_new))
+        xf[self.dir_dofs] += h * v_d
+        p = s.p.copy()
+        # the start state's supports move at their prescribed velocity (a state built at rest may
+        # not say so); otherwise Eq. 62b would make them oscillate about it
+        if self.dir_dofs.size:
+            s = s.copy()
+            s.v.reshape(-1)[self.dir_dofs] = prob.dirichlet_velocity(s.t)
+        history = []
+        ev = self._evaluate(s, x, p, h, t_new, F_n_inv)
+        for it in range(1, opt.max_iterations + 1):
+            A = self._tangent(ev, h)
+            rhs = -ev.R[self.free_idx]
+            try:
+                d = spla.spsolve(A, rhs)
+            except RuntimeError as err:  # singular matrix
+                raise _NotConverged(f"linear solve failed: {err}", history)
+            if not np.all(np.isfinite(d)):
+                raise _NotConverged("non-finite Newton correction", history)
+            delta = np.zeros(self.nu + self.np_)
+            delta[self.free_idx] = d
+            gamma, ev_new = self._line_search(s, x, p, delta, ev, h, t_new, F_n_inv)
+            x = x + gamma * delta[: self.nu].reshape(-1, 2)
+            if self.np_:
+                p = p + gamma * delta[self.nu:]
+            ev = ev_new
+            du_step = (x - s.x).reshape(-1)
+            corr_u = gamma * np.linalg.norm(delta[: self.nu])
+            # a correction below the round-off of the positions cannot reduce R_u any further
+            at_roundoff = corr_u <= 64 * np.finfo(float).eps * np.linalg.norm(x)
+            ok_u = at_roundoff or (corr_u <= opt.tol * max(np.linalg.norm(du_step), 1e-30)
+                                   and ev.norms["R_u"] <= opt.tol * max(ev.norms["scale_u"], 1e-30))
+            ok_p = True
+            if self.np_:
+                corr_p = gamma * np.linalg.norm(delta[self.nu:])
+                ok_p = corr_p <= opt.tol * max(np.linalg.norm(p), 1e-30) \
+                    and ev.norms["R_p"] <= opt.tol * max(ev.norms["scale_p"], 1e-30)
+            history.append({"iteration": it, "gamma": gamma, **{k: float(v) for k, v in ev.norms.items()}})
+            if ok_u and ok_p:
+                return self._finish(s, x, p, ev, h, t_new, it)
+        raise _NotConverged(f"no convergence in {opt.max_iterations} iterations", history)
+
+    def _line_search(self, s, x, p, delta, ev0, h, t_new, F_n_inv):
+        """Matthies–Strang line search on s(γ) = Δ·R(γ); returns (γ, evaluation at γ)."""
+        def at(gamma):
+            xg = x + gamma * delta[: self.nu].reshape(-1, 2)
+            pg = p + gamma * delta[self.nu:] if self.np_ else p
+            return self._evaluate(s, xg, pg, h, t_new, F_n_inv)
+
+        try:
+            ev1 = at(1.0)
+        except _NotConverged:
+            ev1 = None
+        if not self.options.line_search:
+            if ev1 is None:
+                raise _NotConverged("full Newton step inverts an element", [])
+            return 1.0, ev1
+        s0 = float(delta @ ev0.R)
+        if ev1 is not None:
+            s1 = float(delta @ ev1.R)
+            # full step accepted when s drops enough, when Δ is no descent direction of s (then the
+            # search has nothing to offer) or when the residual norm decreased anyway
+            if abs(s1) <= 0.8 * abs(s0) or s0 >= 0.0 or s1 == s0 \
+                    or np.linalg.norm(ev1.R[self.free_idx]) < np.linalg.norm(ev0.R[self.free_idx]):
+                return 1.0, ev1
+        gamma_prev, s_prev = 0.0, s0
+        gamma = 0.5 if ev1 is None else max(0.1, min(1.0, s0 / (s0 - s1)))
+        for _ in range(6):
+            try:
+                evg = at(gamma)
+            except _NotConverged:
+                gamma *= 0.5
+                continue
+            sg = float(delta @ evg.R)
+            if abs(sg) <= 0.8 * abs(s0):
+                return gamma, evg
+            # secant on s(γ), kept inside a sensible bracket
+            if sg != s_prev:
+                g_next = gamma - sg * (gamma - gamma_prev) / (sg - s_prev)
+            else:
+                g_next = 0.5 * gamma
+            gamma_prev, s_prev = gamma, sg
+            gamma = float(np.clip(g_next, 0.1, 1.0))
+        if ev1 is not None:
+            return 1.0, ev1
+        raise _NotConverged("line search found no admissible step", [])
+
+    def _finish(self, s: State, x, p, ev: _Evaluation, h, t_new, iterations) -> State:
+        prob = self.problem
+        du = x - s.x
+        v_new = -s.v + 2.0 / h * du                               # Eq. 62b
+        a_new = ev.a_new.reshape(-1, 2)                           # Eq. 62c
+        rm = ev.rm
+        T_new, th_it = s.T, 0
+        if self.heat is not None:
+            mat = prob.material
+            eta = mat.eta_p
+            rate = rm.eps_p_rate
+            eps = rm.state.eps_p
+            Jn = rm.state.J
+
+            def heat_source_of(T_elem):
+                sig, _, _, dsdT = mat.flow_stress_derivatives(eps, rate, T_elem)
+                return eta * sig * rate / Jn, eta * dsdT * rate / Jn
+            try:
+                T_new, th_it = self.heat.solve(s.T, x, h, heat_source_of)
+            except RuntimeError as err:
+                raise _NotConverged(str(err), [])
+            heat = heat_source_of(T_new[self.t].mean(axis=1))[0]
+        else:
+            heat = rm.heat_source
+        return State(
+            t=t_new, step=s.step + 1, x=x, u=s.u + du, v=v_new, a=a_new, p=p, T=T_new,
+            material=rm.state, stress=ev.sigma, eps_p_rate=rm.eps_p_rate, heat_source=heat,
+            contact_force=ev.contact_force.reshape(-1, 2), newton_iterations=iterations,
+            thermal_iterations=th_it, dt=h,
+        )
+
+    def advance(self, s: State, h: float) -> list[State]:
+        """States covering [t, t + h]: one, or more if the step had to be cut."""
+        failures = []
+        for cut in range(self.options.max_cuts + 1):
+            hc = h / 2**cut
+            try:
+                out, cur = [], s
+                for _ in range(2**cut):
+                    cur = self._try_step(cur, hc)
+                    out.append(cur)
+                return out
+            except _NotConverged as err:
+                failures.append((hc, err.reason, err.history))
+        lines = "; ".join(
+            f"dt={hc:.3e} s: {reason}"
+            + (f" (last |R_u|={hist[-1]['R_u']:.3e} of scale {hist[-1]['scale_u']:.3e})" if hist else "")
+            for hc, reason, hist in failures)
+        raise NumericalFailure(f"Newton failed after {self.options.max_cuts} step cuts: {lines}",
+                               step=s.step + 1, time=s.t + h, last_good=s)
+
+
+def evolve(problem: Problem, state: State, dt: float, nsteps: int, *,
+           contact: ImplicitContact | None = None, options: NewtonOptions = NewtonOptions()
+           ) -> Iterator[State]:
+    """Generator: yield every accepted state of ``nsteps`` trapezoidal steps of size ``dt``.
+
+    A cut step yields its sub-steps (their ``dt`` attribute says how long each was).
+    """
+    if not dt > 0.0:
+        raise ValueError(f"dt must be > 0, got {dt}")
+    if nsteps < 0:
+        raise ValueError(f"nsteps must be >= 0, got {nsteps}")
+    stepper = ImplicitIntegrator(problem, state, contact=contact, options=options)
+    s = state
+    for _ in range(nsteps):
+        for s in stepper.advance(s, dt):
+            yield s

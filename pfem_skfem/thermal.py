@@ -1,0 +1,128 @@
+"""The thermal half of the staggered (isothermal-split) step: forward and backward Euler.
+
+Paper Sect. 2.5 and 3 (Eqs. 48–59, 65–68, 75). The mechanical step runs at θ_n; the heat equation
+ρc_p θ̇ = ∇·(k∇θ) + r is then advanced on the configuration x_{n+1}, with the plastic heat
+r = η_p σ_JC ė^p / J of that mechanical step (Eq. 4).
+
+Capacity is lumped in both schemes (row-sum of the P1 capacity, Lagrangian: ρ₀c_p dV₀/3 per vertex,
+constant between remeshes). For forward Euler the paper asks for it (Eq. 75); for backward Euler
+it keeps the discrete maximum principle on the acute meshes of a Delaunay triangulation (no
+undershoot below θ₀ at a heated surface), which the consistent capacity does not.
+
+Temperature is evaluated per element at the centroid (mean of the three nodal values), like every
+other integration-point quantity of the P1 mechanics; K_plast is therefore assembled with the same
+one-point rule so that the Newton matrix is the exact Jacobian of the discrete residual.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+from skfem import asm
+
+from . import forms, kinematics
+from .pressure import _mesh
+
+__all__ = ["ExplicitHeat", "ImplicitHeat", "thermal_stable_step"]
+
+
+def _lumped_capacity(problem, dV0: np.ndarray, nnodes: int) -> np.ndarray:
+    rho_cp = problem.material.rho_cp
+    return kinematics.nodal_scalar_load(dV0, problem.triangles, np.full(dV0.shape, rho_cp), nnodes)
+
+
+def thermal_stable_step(problem, x: np.ndarray, dV0: np.ndarray) -> float:
+    """Forward-Euler stable step 2/max_e λ_e(C_e⁻¹ K_e) (s), element bound with lumped capacity."""
+    grads, areas = kinematics.element_gradients(x, problem.triangles)
+    k = problem.material.conductivity
+    Ke = k * np.einsum("eai,ebi->eab", grads, grads) * areas[:, None, None]
+    ce = problem.material.rho_cp * dV0 / 3.0
+    lam = np.linalg.eigvalsh(Ke / ce[:, None, None])[:, -1]
+    return 2.0 / float(lam.max()) if lam.max() > 0 else np.inf
+
+
+class ExplicitHeat:
+    """Forward Euler with lumped capacity (Eq. 75) on one mesh."""
+
+    def __init__(self, problem, state, dV0: np.ndarray):
+        self.problem = problem
+        self.t = problem.triangles
+        self.nnodes = state.x.shape[0]
+        self.capacity = _lumped_capacity(problem, dV0, self.nnodes)
+        self.fixed, self.fixed_values = problem.thermal_dirichlet_nodes()
+        self.stable_step = thermal_stable_step(problem, state.x, dV0)
+
+    def step(self, T: np.ndarray, grads: np.ndarray, areas: np.ndarray, heat_source: np.ndarray,
+             dt: float) -> np.ndarray:
+        """θ_{n+1} = θ_n + h M_L⁻¹ (∫ N r dv − K_θ θ_n); ``grads``/``areas`` on x_{n+1}."""
+        if dt > self.stable_step:
+            raise ValueError(
+                f"dt = {dt:.3e} s exceeds the forward-Euler thermal stable step "
+                f"{self.stable_step:.3e} s of this mesh; reduce dt or use the implicit scheme")
+        load = kinematics.nodal_scalar_load(areas, self.t, heat_source, self.nnodes)
+        load -= kinematics.conduction_product(grads, areas, self.t, self.problem.material.conductivity, T)
+        T_new = T + dt * load / self.capacity
+        T_new[self.fixed] = self.fixed_values
+        return T_new
+
+
+class ImplicitHeat:
+    """Backward Euler with Newton (Eqs. 53, 65–68) on one mesh.
+
+    Parameters
+    ----------
+    tol
+        TOL_θ of Eqs. 67–68 (paper 1e-4).
+    max_iterations
+        Newton iterations before :class:`RuntimeError` (the implicit driver cuts the step).
+    """
+
+    def __init__(self, problem, state, dV0: np.ndarray, tol: float = 1e-4, max_iterations: int = 20):
+        self.problem = problem
+        self.t = problem.triangles
+        self.nnodes = state.x.shape[0]
+        self.capacity = _lumped_capacity(problem, dV0, self.nnodes)
+        self.fixed, self.fixed_values = problem.thermal_dirichlet_nodes()
+        self.free = np.setdiff1d(np.arange(self.nnodes), self.fixed)
+        self.tol = tol
+        self.max_iterations = max_iterations
+
+    def solve(self, T_n: np.ndarray, x_new: np.ndarray, dt: float, heat_source_of) -> tuple[np.ndarray, int]:
+        """Return (θ_{n+1}, Newton iterations).
+
+        ``heat_source_of(T_elem) -> (r, dr/dθ)`` gives the plastic heat (MPa/s) and its temperature
+        derivative (MPa/(s·K)) per element for centroid temperatures ``T_elem`` (the mechanical
+        increment of the step held fixed).
+        """
+        mat = self.problem.material
+        bases = forms.build_bases(_mesh(x_new, self.t))
+        K = forms.conductivity(bases, mat.conductivity)
+        C = sp.diags(self.capacity / dt)
+        T = T_n.copy()
+        T[self.fixed] = self.fixed_values
+        free = self.free
+        for it in range(1, self.max_iterations + 1):
+            r, drdT = heat_source_of(T[self.t].mean(axis=1))
+            f = forms.heat_source(bases, r)
+            KT = K @ T
+            inertia = self.capacity * (T - T_n) / dt
+            R = inertia + KT - f
+            # K_plast with the centroid rule = exact Jacobian of f for centroid-evaluated r(θ)
+            Kp = asm(forms.plastic_heat_tangent_form, bases.s1,
+                     **forms._kw(bases.s1, None, drdtheta=drdT))
+            A = (C + K - Kp).tocsr()[free][:, free]
+            dT = spla.spsolve(A.tocsc(), -R[free])
+            T[free] += dT
+            # Eqs. 67–68
+            scale_T = max(np.linalg.norm(T_n), 1e-30)
+            r_new, _ = heat_source_of(T[self.t].mean(axis=1))
+            R_new = (self.capacity * (T - T_n) / dt + K @ T - forms.heat_source(bases, r_new))[free]
+            # the last floor keeps a converged steady state (all terms at round-off) converged
+            scale_R = max(np.linalg.norm(inertia[free]), np.linalg.norm(KT[free]),
+                          np.linalg.norm(f[free]),
+                          1e-10 * np.linalg.norm(self.capacity[free] * T_n[free] / dt))
+            if np.linalg.norm(dT) <= self.tol * scale_T and np.linalg.norm(R_new) <= self.tol * scale_R:
+                return T, it
+        raise RuntimeError(f"thermal Newton did not converge in {self.max_iterations} iterations "
+                           f"(last |ΔT| = {np.linalg.norm(dT):.3e} K)")

@@ -1,0 +1,358 @@
+"""Time integrators against closed forms and invariants (issue 3).
+
+Every problem is small (≤ a few hundred elements) so the whole file runs in well under a minute.
+"""
+
+import numpy as np
+import pytest
+from scipy.special import erfc
+
+from pfem_skfem import explicit, implicit, meshes
+from pfem_skfem.material import AISI_4340, return_mapping, MaterialState
+from pfem_skfem.problem import Dirichlet, NumericalFailure, Problem, State, ThermalDirichlet
+from pfem_skfem.thermal import ExplicitHeat, ImplicitHeat
+
+# an elastic steel: yield stress far above anything these tests reach
+ELASTIC = AISI_4340.replace(A=1e9, B=0.0, C=0.0)
+
+
+def _oscillator(formulation="irreducible"):
+    """One triangle, nodes 0 and 1 fixed, node 2 free along y only: a single-DOF oscillator."""
+    points = np.array([[0.0, 0.0], [1.0, 0.0], [0.3, 1.0]])
+    tri = np.array([[0, 1, 2]])
+    fixed = Dirichlet(nodes=[0, 0, 1, 1, 2], components=[0, 1, 0, 1, 0])
+    prob = Problem(tri, ELASTIC, formulation=formulation, thermal=False, rate_dependent=False,
+                   dirichlet=(fixed,))
+    return points, prob
+
+
+def _period(times, y):
+    """Mean period from the upward zero crossings of y(t) (linear interpolation)."""
+    s = np.sign(y)
+    idx = np.flatnonzero((s[:-1] < 0) & (s[1:] >= 0))
+    tc = times[idx] - y[idx] * (times[idx + 1] - times[idx]) / (y[idx + 1] - y[idx])
+    return np.mean(np.diff(tc))
+
+
+def _single_dof_frequency(points, lam, mu, rho, consistent):
+    """ω of the free DOF (node 2, y): K_yy/m with lumped ρA/3 or consistent ρA/6 mass."""
+    from pfem_skfem.kinematics import element_gradients
+    g, a = element_gradients(points, np.array([[0, 1, 2]]))
+    gx, gy = g[0, 2]
+    k = a[0] * ((lam + 2 * mu) * gy * gy + mu * gx * gx)
+    m = rho * a[0] * (1 / 6 if consistent else 1 / 3)
+    return np.sqrt(k / m)
+
+
+@pytest.mark.parametrize("scheme", ["explicit", "implicit"])
+def test_oscillator_period_error(scheme):
+    """Central difference: T_h/T = ωh/(2 asin(ωh/2)); trapezoidal: ωh/(2 atan(ωh/2)), at ωh = 0.1."""
+    points, prob = _oscillator()
+    omega = _single_dof_frequency(points, ELASTIC.lame_lambda, ELASTIC.mu, ELASTIC.density,
+                                  consistent=(scheme == "implicit"))
+    h = 0.1 / omega
+    s0 = State.initial(points, 1, 293.0)
+    # tiny amplitude: the geometric nonlinearity shifts ω by ~strain ≈ 1e-7
+    s0.v[2, 1] = 1e-7 * omega
+    nsteps = int(round(40 * 2 * np.pi / 0.1))
+    if scheme == "explicit":
+        states = explicit.evolve(prob, s0, h, nsteps)
+        expected = 0.1 / (2 * np.arcsin(0.05))
+    else:
+        states = implicit.evolve(prob, s0, h, nsteps, options=implicit.NewtonOptions(tol=1e-10))
+        expected = 0.1 / (2 * np.arctan(0.05))
+    times, y = [0.0], [0.0]
+    for s in states:
+        times.append(s.t)
+        y.append(s.x[2, 1] - points[2, 1])
+    ratio = _period(np.array(times), np.array(y)) / (2 * np.pi / omega)
+    assert expected == pytest.approx(0.999583 if scheme == "explicit" else 1.000833, abs=1e-6)
+    # zero-crossing interpolation error is O((ωh)²/8) per crossing, averaged over 40 periods
+    assert ratio == pytest.approx(expected, abs=2e-5)
+
+
+def _strip(nx=40, ny=2, length=10.0, height=0.5):
+    points, tri = meshes.rectangle(length, height, nx, ny, diagonal="crossed")
+    return points, tri
+
+
+def _wave_problem(tri, points, formulation, v0):
+    left = meshes.edge_nodes(points, "left")
+    top = meshes.edge_nodes(points, "top")
+    bottom = meshes.edge_nodes(points, "bottom")
+    rollers = np.unique(np.concatenate([top, bottom]))
+    bcs = (Dirichlet(left, 0, velocity=v0), Dirichlet(rollers, 1, velocity=0.0))
+    return Problem(tri, ELASTIC, formulation=formulation, thermal=False, rate_dependent=False,
+                   dirichlet=bcs)
+
+
+@pytest.mark.parametrize("formulation", ["irreducible", "mixed"])
+def test_elastic_wave_front_speed(formulation):
+    """Uniaxial-strain strip: the velocity front travels at c_d = √((κ + 4μ/3)/ρ)."""
+    points, tri = _strip()
+    v0 = 100.0  # mm/s: strain v0/c_d ≈ 2e-5, linear
+    prob = _wave_problem(tri, points, formulation, v0)
+    m = ELASTIC
+    c_d = np.sqrt((m.kappa + 4 * m.mu / 3) / m.density)
+    t_end = 6.0 / c_d  # front at x = 6 mm of 10
+    dx = 10.0 / 40
+    probe = np.flatnonzero((np.abs(points[:, 1]) < 1e-12))
+    probe = probe[np.argsort(points[probe, 0])]
+    s0 = State.initial(points, tri.shape[0], 293.0)
+    fronts = {}
+    for scheme in ("explicit", "implicit"):
+        if scheme == "explicit":
+            h = explicit.stable_time_step(prob, points).used
+            n = int(np.ceil(t_end / h))
+            *_, s = explicit.evolve(prob, s0, t_end / n, n)
+        else:
+            n = 200
+            *_, s = implicit.evolve(prob, s0, t_end / n, n)
+        vx = s.v[probe, 0]
+        # front = where the velocity first drops below half the imposed one
+        x_front = points[probe, 0][np.argmax(vx < 0.5 * v0)]
+        fronts[scheme] = x_front
+        assert x_front == pytest.approx(c_d * t_end, abs=3 * dx), scheme
+    assert abs(fronts["explicit"] - fronts["implicit"]) <= 2 * dx
+
+
+def test_trapezoidal_conserves_energy():
+    """Elastic free vibration: KE + strain energy constant to 1e-6 relative over 1000 steps.
+
+    The trapezoidal rule conserves energy exactly for linear systems; the neo-Hookean nonlinearity
+    makes the drift O(strain²) per period (measured 5.7e-8 at strain 2e-5, 1.4e-6 at 1e-4). The
+    strain energy is evaluated from the total deformation (energy.hyperelastic_energy): from the
+    b̄ᵉ state it would carry ~1e-13 of accumulated round-off, 1e-4 of the energy at this strain.
+    """
+    points, tri = meshes.rectangle(1.0, 1.0, 4, 4, diagonal="crossed")
+    bottom = meshes.edge_nodes(points, "bottom")
+    prob = Problem(tri, ELASTIC, formulation="irreducible", thermal=False, rate_dependent=False,
+                   dirichlet=(Dirichlet(np.repeat(bottom, 2), np.tile([0, 1], bottom.size)),))
+    s0 = State.initial(points, tri.shape[0], 293.0)
+    s0.v[:, 0] = 100.0 * points[:, 1] ** 2  # bending-like initial velocity, fixed base at rest
+    s0.v[bottom] = 0.0
+    stepper = implicit.ImplicitIntegrator(prob, s0, options=implicit.NewtonOptions(tol=1e-11))
+    from pfem_skfem.energy import hyperelastic_energy, kinetic_energy_consistent
+    e0 = kinetic_energy_consistent(stepper.M, s0.v)
+    h = 2e-7  # ≈ 3 periods of the fundamental mode in 1000 steps; high modes have ωh ≫ 1
+    s = s0
+    drift = 0.0
+    for _ in range(1000):
+        (s,) = stepper.advance(s, h)
+        e = kinetic_energy_consistent(stepper.M, s.v) + hyperelastic_energy(prob, points, s.x)
+        drift = max(drift, abs(e - e0) / e0)
+    assert drift < 1e-6
+
+
+def test_explicit_instability_is_detected():
+    """A step 1.5× above the element-based stable step stops with a NumericalFailure."""
+    points, tri = meshes.rectangle(1.0, 1.0, 6, 6, diagonal="crossed")
+    bottom = meshes.edge_nodes(points, "bottom")
+    prob = Problem(tri, ELASTIC, formulation="irreducible", thermal=False, rate_dependent=False,
+                   dirichlet=(Dirichlet(np.repeat(bottom, 2), np.tile([0, 1], bottom.size)),))
+    s0 = State.initial(points, tri.shape[0], 293.0)
+    s0.v[:, 0] = 100.0 * points[:, 1]
+    s0.v[bottom] = 0.0
+    est = explicit.stable_time_step(prob, points, cfl=0.8)
+    h_crit_element = est.element / 0.8
+    with pytest.raises(NumericalFailure, match="energy|non-finite|inverted"):
+        for s in explicit.evolve(prob, s0, 1.5 * h_crit_element, 5000):
+            pass
+    # and the same problem at the stable step runs with a tight energy balance
+    for s in explicit.evolve(prob, s0, est.used, 2000, energy_tolerance=1e-3):
+        pass
+    assert np.all(np.isfinite(s.x))
+
+
+def _rod_heat(formulation_thermal, nx=100, length=1.0):
+    points, tri = meshes.rectangle(length, length / nx * 2, nx, 2, diagonal="alternate")
+    mat = AISI_4340
+    left = meshes.edge_nodes(points, "left")
+    return points, tri, mat, left
+
+
+def test_heat_semi_infinite_step_both_schemes():
+    """Surface held at θ₁ from θ₀: (θ − θ₀)/(θ₁ − θ₀) = erfc(x / (2√(αt)))."""
+    points, tri, mat, left = _rod_heat("x", nx=100, length=1.0)
+    T0, T1 = 293.0, 393.0
+    prob = Problem(tri, mat, thermal=True, thermal_dirichlet=(ThermalDirichlet(left, T1),))
+    s0 = State.initial(points, tri.shape[0], T0)
+    s0.T[left] = T1
+    dV0 = prob.reference_volumes(s0)
+    alpha = mat.diffusivity
+    t_end = 0.2 ** 2 / (4 * alpha)  # diffusion length 2√(αt) = 0.2 mm of the 1 mm rod
+    xs = points[:, 0]
+    probe = (xs > 0.02) & (xs < 0.5)
+    exact = erfc(xs[probe] / (2 * np.sqrt(alpha * t_end)))
+    zeros = np.zeros(tri.shape[0])
+    from pfem_skfem.kinematics import element_gradients
+    grads, areas = element_gradients(points, tri)
+    # forward Euler at 0.9 of its stable step
+    heat = ExplicitHeat(prob, s0, dV0)
+    n = int(np.ceil(t_end / (0.9 * heat.stable_step)))
+    T = s0.T.copy()
+    for _ in range(n):
+        T = heat.step(T, grads, areas, zeros, t_end / n)
+    err_fe = np.max(np.abs((T[probe] - T0) / (T1 - T0) - exact))
+    # backward Euler, 100 steps
+    heat_i = ImplicitHeat(prob, s0, dV0, tol=1e-10)
+    T = s0.T.copy()
+    for _ in range(100):
+        T, _ = heat_i.solve(T, points, t_end / 100, lambda Te: (zeros, zeros))
+    err_be = np.max(np.abs((T[probe] - T0) / (T1 - T0) - exact))
+    # h = 0.01 mm against a 0.2 mm diffusion length: a few % near the surface at most
+    assert err_fe < 0.02
+    assert err_be < 0.02
+
+
+def test_heat_sine_mode_decay_both_schemes():
+    """Slab with fixed ends: θ − θ₀ = A sin(πx/L) exp(−απ²t/L²)."""
+    points, tri, mat, left = _rod_heat("x", nx=60, length=1.0)
+    right = meshes.edge_nodes(points, "right")
+    T0, A = 293.0, 50.0
+    ends = np.concatenate([left, right])
+    prob = Problem(tri, mat, thermal=True, thermal_dirichlet=(ThermalDirichlet(ends, T0),))
+    s0 = State.initial(points, tri.shape[0], T0)
+    s0.T += A * np.sin(np.pi * points[:, 0])
+    dV0 = prob.reference_volumes(s0)
+    t_end = 0.5 / (mat.diffusivity * np.pi ** 2)  # amplitude decays to e^{-1/2}
+    exact = T0 + A * np.sin(np.pi * points[:, 0]) * np.exp(-0.5)
+    zeros = np.zeros(tri.shape[0])
+    from pfem_skfem.kinematics import element_gradients
+    grads, areas = element_gradients(points, tri)
+    heat = ExplicitHeat(prob, s0, dV0)
+    n = int(np.ceil(t_end / (0.9 * heat.stable_step)))
+    T = s0.T.copy()
+    for _ in range(n):
+        T = heat.step(T, grads, areas, zeros, t_end / n)
+    # spatial error of the lumped P1 mode: (π h)²/12 ≈ 2.3e-4 relative in the decay rate
+    assert np.max(np.abs(T - exact)) / A < 2e-3
+    heat_i = ImplicitHeat(prob, s0, dV0, tol=1e-10)
+    T = s0.T.copy()
+    nsteps = 200
+    for _ in range(nsteps):
+        T, _ = heat_i.solve(T, points, t_end / nsteps, lambda Te: (zeros, zeros))
+    # backward Euler: decay factor (1 + λh)^(-n) vs e^{-λt}, λt = 1/2 → relative error ≈ λt·λh/2
+    assert np.max(np.abs(T - exact)) / A < 3e-3
+
+
+def _sheared_block(nx=2):
+    """Unit block whose boundary nodes follow a homogeneous plane-strain compression."""
+    points, tri = meshes.rectangle(1.0, 1.0, nx, nx, diagonal="crossed")
+    return points, tri
+
+
+def _homogeneous_bcs(points, rate):
+    """Boundary velocities of the isochoric flow v = rate·(x, −y) (plane-strain compression)."""
+    lo = np.flatnonzero(np.any(np.isclose(points, 0.0) | np.isclose(points, 1.0), axis=1))
+    vx = Dirichlet(lo, 0, velocity=rate * points[lo, 0])
+    vy = Dirichlet(lo, 1, velocity=-rate * points[lo, 1])
+    return vx, vy
+
+
+@pytest.mark.parametrize("scheme", ["explicit", "implicit"])
+def test_adiabatic_heating_follows_material_point_ode(scheme):
+    """No conduction: ρc_p θ̇ = η_p σ_JC ė^p, integrated at one material point, vs the FE block."""
+    rate = 2000.0  # 1/s
+    mat = AISI_4340.replace(conductivity=0.0)
+    points, tri = _sheared_block()
+    # Dirichlet velocities must follow the moving boundary: prescribe them per step is overkill,
+    # the flow v = rate·(x, −y) in *current* coordinates is linear, so use its Lagrangian form
+    # for the small strain reached here (ε = 0.1, the boundary speed changes by < 10 %).
+    prob = Problem(tri, mat, formulation="mixed", thermal=True, rate_dependent=True,
+                   dirichlet=_homogeneous_bcs(points, rate))
+    s0 = State.initial(points, tri.shape[0], 293.0)
+    s0.v[:, 0] = rate * points[:, 0]
+    s0.v[:, 1] = -rate * points[:, 1]
+    t_end = 0.05 / rate
+    if scheme == "explicit":
+        h = explicit.stable_time_step(prob, points).used
+        n = int(np.ceil(t_end / h))
+        *_, s = explicit.evolve(prob, s0, t_end / n, n)
+    else:
+        n = 100
+        *_, s = implicit.evolve(prob, s0, t_end / n, n)
+    # reference: the same deformation history of the central element's F at one point
+    Fe = np.linalg.inv(np.array([[1.0, 0.0], [0.0, 1.0]]))
+    ms = MaterialState.initial(1)
+    T = 293.0
+    n_ref = 2000
+    x_prev = points.copy()
+    # homogeneous motion with the boundary velocities integrated in Lagrangian form: x = X + t v(X)
+    for k in range(1, n_ref + 1):
+        tk = t_end * k / n_ref
+        lam_x = 1 + rate * tk
+        lam_y = 1 - rate * tk
+        lam_x0 = 1 + rate * t_end * (k - 1) / n_ref
+        lam_y0 = 1 - rate * t_end * (k - 1) / n_ref
+        f = np.diag([lam_x / lam_x0, lam_y / lam_y0])[None]
+        rm = return_mapping(f, ms, np.array([T]), t_end / n_ref, mat)
+        T += t_end / n_ref * rm.heat_source[0] * rm.state.J[0] / mat.rho_cp
+        ms = rm.state
+    T_fe = s.T.mean()
+    assert T - 293.0 > 5.0  # it did heat up
+    assert T_fe - 293.0 == pytest.approx(T - 293.0, rel=0.03)
+    assert s.material.eps_p.mean() == pytest.approx(ms.eps_p[0], rel=0.03)
+
+
+def _compression(nx=6):
+    points, tri = meshes.rectangle(1.0, 1.0, nx, nx, diagonal="crossed")
+    bottom = meshes.edge_nodes(points, "bottom")
+    top = meshes.edge_nodes(points, "top")
+    left = meshes.edge_nodes(points, "left")
+    V = 1000.0  # mm/s = 1 m/s, nominal strain rate 1000/s
+    ramp = 2e-6  # s: smooth start, ≫ the wave transit time 1.7e-7 s
+
+    def v_top(t):
+        return -V * np.clip(t / ramp, 0.0, 1.0) ** 2 * (3 - 2 * np.clip(t / ramp, 0.0, 1.0))
+
+    bcs = (Dirichlet(bottom, 1, 0.0), Dirichlet(left, 0, 0.0), Dirichlet(top, 1, v_top))
+    prob = Problem(tri, AISI_4340, formulation="mixed", thermal=False, rate_dependent=True,
+                   dirichlet=bcs)
+    return points, tri, prob, top
+
+
+def test_explicit_and_implicit_reaction_forces_agree():
+    """Plane-strain block compressed at 1 m/s: top reaction force within 2 % between schemes."""
+    points, tri, prob, top = _compression()
+    s0 = State.initial(points, tri.shape[0], 293.0)
+    t_end = 3e-5  # 3 % nominal strain, well past yield
+    probes = np.array([1.0, 2.0, 3.0]) * 1e-5
+    from pfem_skfem.energy import reaction
+    forces = {}
+    h = explicit.stable_time_step(prob, points).used
+    n = int(np.ceil(t_end / h))
+    rec = []
+    for s in explicit.evolve(prob, s0, t_end / n, n):
+        rec.append((s.t, reaction(prob, s)[top, 1].sum()))
+    rec = np.array(rec)
+    forces["explicit"] = np.interp(probes, rec[:, 0], rec[:, 1])
+    rec = []
+    iters = []
+    for s in implicit.evolve(prob, s0, t_end / 150, 150):
+        rec.append((s.t, reaction(prob, s)[top, 1].sum()))
+        iters.append(s.newton_iterations)
+    rec = np.array(rec)
+    forces["implicit"] = np.interp(probes, rec[:, 0], rec[:, 1])
+    # the block has yielded: |F| ≈ 2/√3·σ_y·width ≈ 915 N (σ_y ≈ 792 MPa)
+    assert np.all(np.abs(forces["implicit"]) > 800.0)
+    np.testing.assert_allclose(forces["explicit"], forces["implicit"], rtol=0.02)
+    assert np.mean(iters) < 6
+
+
+def test_lagged_pressure_is_unstable():
+    """The paper's ordering P_u(u_{n+1}, p_n) grows without bound even at half the stable step,
+    while the default ordering (pressure of u_{n+1}) stays bounded by the imposed velocity."""
+    points, tri = _strip()
+    prob = _wave_problem(tri, points, "mixed", 100.0)
+    s0 = State.initial(points, tri.shape[0], 293.0)
+    h = 0.5 * explicit.stable_time_step(prob, points).used
+    with pytest.raises(NumericalFailure):
+        for s in explicit.evolve(prob, s0, h, 1500, lagged_pressure=True):
+            pass
+    vmax = 0.0
+    for s in explicit.evolve(prob, s0, h, 1500, energy_tolerance=0.01):
+        vmax = max(vmax, np.abs(s.v).max())
+    # reflections at the far end at most double the imposed 100 mm/s; the dispersive P1 front
+    # overshoots by a few tens of %
+    assert vmax < 300.0
