@@ -116,12 +116,14 @@ def stable_time_step(problem: Problem, x: np.ndarray, cfl: float = 0.8, rule: st
 class ExplicitContact(Protocol):
     """What the explicit scheme asks of a contact model (the predictor–corrector of Sect. 6)."""
 
-    def correction(self, x_pred: np.ndarray, dt: float, t_new: float, mass: np.ndarray) -> np.ndarray:
+    def correction(self, x_pred: np.ndarray, dt: float, t_new: float, mass: np.ndarray,
+                   start: State) -> np.ndarray:
         """Acceleration correction a_corr (nnodes, 2), mm/s², zero for nodes not in contact.
 
         ``x_pred`` are the predicted positions at ``t_new``; a node with gap g_N < 0 (penetration)
         gets a_corr = −g_N n / dt² (n the tool's outward normal), which moves it onto the tool
-        surface at the tool position of ``t_new``.
+        surface at the tool position of ``t_new``. ``start`` is the state at the beginning of the
+        step (its ``contact_force`` and ``v`` carry what friction needs).
         """
         ...
 
@@ -193,7 +195,7 @@ class ExplicitIntegrator:
         contact_force = np.zeros_like(x_new)
         v_half = s.v + 0.5 * h * s.a
         if self.contact is not None:
-            a_corr = self.contact.correction(x_new, h, t_new, self.mass)
+            a_corr = self.contact.correction(x_new, h, t_new, self.mass, s)
             acf = a_corr.reshape(-1)
             acf[self.dir_dofs] = 0.0
             x_new = x_new + h * h * a_corr

@@ -46,9 +46,14 @@ __all__ = ["ImplicitContact", "NewtonOptions", "ImplicitIntegrator", "evolve"]
 class ImplicitContact(Protocol):
     """What the implicit scheme asks of a contact model (penalty, Sect. 6, Eq. 86)."""
 
-    def penalty(self, x: np.ndarray, dt: float, t_new: float, mass: np.ndarray
+    def penalty(self, x: np.ndarray, dt: float, t_new: float, mass: np.ndarray, start: State
                 ) -> tuple[np.ndarray, sp.spmatrix]:
-        """Return (force on the workpiece (nnodes, 2) in N, stiffness −∂force/∂x (2n × 2n) in N/mm)."""
+        """Return (force on the workpiece (nnodes, 2) in N, stiffness −∂force/∂x (2n × 2n) in N/mm).
+
+        ``x`` is the Newton iterate at ``t_new``; ``start`` the converged state at the beginning of
+        the step (friction reads its positions and ``contact_force`` as the tangential history, so
+        a cut and retried step never sees a half-finished history).
+        """
         ...
 
 
@@ -164,7 +169,7 @@ class ImplicitIntegrator:
         contact_force = np.zeros(self.nu)
         Kc = None
         if self.contact is not None:
-            cf, Kc = self.contact.penalty(x, h, t_new, self.mass_node)
+            cf, Kc = self.contact.penalty(x, h, t_new, self.mass_node, s)
             contact_force = cf.reshape(-1)
         R_u = Ma + P_u - f_ext - contact_force
         fu = ~np.isin(np.arange(self.nu), self.dir_dofs)
