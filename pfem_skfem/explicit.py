@@ -194,11 +194,15 @@ class ExplicitIntegrator:
         #    h²·a_corr more, which lands it on the tool surface for a_corr = −g_N n / h².
         contact_force = np.zeros_like(x_new)
         v_half = s.v + 0.5 * h * s.a
+        contact_work = 0.0
         if self.contact is not None:
             a_corr = self.contact.correction(x_new, h, t_new, self.mass, s)
             acf = a_corr.reshape(-1)
             acf[self.dir_dofs] = 0.0
             x_new = x_new + h * h * a_corr
+            # work of the impulse m·h·a_corr = its exact kinetic-energy effect J·(v_before + v_after)/2;
+            # a kinematic (inelastic) contact dissipates, so this is not a conservative force
+            contact_work = float(np.sum(self.mass[:, None] * h * a_corr * (v_half + 0.5 * h * a_corr)))
             v_half = v_half + h * a_corr
             contact_force = self.mass[:, None] * a_corr
         # 3. kinematics and return mapping at θ_n
@@ -245,10 +249,11 @@ class ExplicitIntegrator:
             T=T_new, material=rm.state, stress=sigma, eps_p_rate=rm.eps_p_rate,
             heat_source=rm.heat_source, contact_force=contact_force, dt=h,
         )
-        self._check(s, new, f_int, f_ext + contact_force)
+        self._check(s, new, f_int, f_ext, contact_work)
         return new
 
-    def _check(self, old: State, new: State, f_int: np.ndarray, f_ext: np.ndarray):
+    def _check(self, old: State, new: State, f_int: np.ndarray, f_ext: np.ndarray,
+               contact_work: float = 0.0):
         """NaN and energy-balance checks; the reaction of supports counts as external work."""
         if not (np.all(np.isfinite(new.x)) and np.all(np.isfinite(new.v)) and np.all(np.isfinite(new.p))):
             raise NumericalFailure("non-finite displacement, velocity or pressure", step=new.step,
@@ -256,7 +261,7 @@ class ExplicitIntegrator:
         du = new.x - old.x
         f_ext_total = self._external_with_reaction(f_int, f_ext)
         self.w_int += 0.5 * float(np.sum(du * (self._f_int_prev + f_int)))
-        self.w_ext += 0.5 * float(np.sum(du * (self._f_ext_prev + f_ext_total)))
+        self.w_ext += 0.5 * float(np.sum(du * (self._f_ext_prev + f_ext_total))) + contact_work
         self._f_int_prev, self._f_ext_prev = f_int, f_ext_total
         ke = self.kinetic_energy(new.v)
         imbalance = abs(ke - self._ke0 + self.w_int - self.w_ext)
