@@ -1,0 +1,249 @@
+"""Output: von Mises closed forms, VTK frames and .pvd collection (with resume), force log, plots."""
+
+import json
+import warnings
+import xml.etree.ElementTree as ET
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.image as mpimg  # noqa: E402
+import meshio  # noqa: E402
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
+
+from pfem_skfem import output  # noqa: E402
+from pfem_skfem.meshes import rectangle  # noqa: E402
+from pfem_skfem.problem import State  # noqa: E402
+from pfem_skfem.tool import Tool  # noqa: E402
+
+
+def make_state(t=1.0e-4, seed=0):
+    """A small state with every field filled with distinct random values."""
+    points, tri = rectangle(1.0, 0.25, 8, 2)
+    rng = np.random.default_rng(seed)
+    s = State.initial(points, len(tri), 293.0)
+    s.t, s.step = t, 7
+    n, m = len(points), len(tri)
+    s.u, s.v, s.a, s.contact_force = (rng.normal(size=(n, 2)) for _ in range(4))
+    s.x = points + 1e-3 * s.u
+    s.p, s.T = rng.normal(size=n), 293.0 + 100 * rng.random(n)
+    s.stress = 500.0 * rng.normal(size=(m, 4))
+    s.material.eps_p[:] = rng.random(m)
+    s.material.J[:] = 1.0 + 1e-3 * rng.normal(size=m)
+    s.eps_p_rate, s.heat_source = 1e4 * rng.random(m), 1e6 * rng.random(m)
+    return s, tri
+
+
+# ---------------------------------------------------------------------- von Mises
+def test_von_mises_closed_forms():
+    # uniaxial: only σ_xx = σ → σ
+    assert output.von_mises([[250.0, 0, 0, 0]])[0] == pytest.approx(250.0, rel=1e-14)
+    # pure shear τ → √3 τ
+    assert output.von_mises([[0, 0, 100.0, 0]])[0] == pytest.approx(np.sqrt(3) * 100.0, rel=1e-14)
+    # hydrostatic → 0, and adding a hydrostatic part changes nothing
+    assert output.von_mises([[-300.0, -300.0, 0.0, -300.0]])[0] == pytest.approx(0.0, abs=1e-12)
+    s = np.array([[120.0, -40.0, 35.0, 25.0]])
+    assert output.von_mises(s + [[77.0, 77.0, 0.0, 77.0]])[0] == pytest.approx(output.von_mises(s)[0])
+    # plane-strain incompressible flow σ_zz = (σ_xx + σ_yy)/2 with σ_xx = −σ_yy = σ: √3 σ
+    assert output.von_mises([[50.0, -50.0, 0.0, 0.0]])[0] == pytest.approx(np.sqrt(3) * 50.0)
+    # √(3/2 ‖dev σ‖²) on random tensors
+    rng = np.random.default_rng(1)
+    S = rng.normal(size=(20, 4))
+    full = np.zeros((20, 3, 3))
+    full[:, 0, 0], full[:, 1, 1], full[:, 2, 2] = S[:, 0], S[:, 1], S[:, 3]
+    full[:, 0, 1] = full[:, 1, 0] = S[:, 2]
+    dev = full - np.trace(full, axis1=1, axis2=2)[:, None, None] / 3 * np.eye(3)
+    np.testing.assert_allclose(output.von_mises(S), np.sqrt(1.5 * np.sum(dev**2, axis=(1, 2))),
+                               rtol=1e-13)
+
+
+# ---------------------------------------------------------------------- VTK
+def test_vtu_roundtrip_exact(tmp_path):
+    s, tri = make_state()
+    series = output.VTKSeries(tmp_path)
+    path = series.write(s, tri, travel=0.123, point_data={"flag": np.arange(len(s.x))})
+    m = meshio.read(path)
+    np.testing.assert_array_equal(m.points[:, :2], s.x)
+    np.testing.assert_array_equal(m.points[:, 2], 0.0)
+    np.testing.assert_array_equal(m.cells_dict["triangle"], tri)
+    pd, cd = output.frame_fields(s, tri)
+    assert set(pd) | {"flag"} == set(m.point_data)
+    for k, v in pd.items():
+        np.testing.assert_array_equal(m.point_data[k], v)
+    np.testing.assert_array_equal(m.point_data["displacement"][:, :2], s.u)
+    np.testing.assert_array_equal(m.point_data["flag"], np.arange(len(s.x)))
+    for k, v in cd.items():
+        np.testing.assert_array_equal(m.cell_data[k][0], v)
+    np.testing.assert_array_equal(m.cell_data["stress_zz"][0], s.stress[:, 3])
+    np.testing.assert_array_equal(m.cell_data["J"][0], s.material.J)
+    assert m.field_data["time"][0] == s.t and m.field_data["TimeValue"][0] == s.t
+    assert m.field_data["travel"][0] == 0.123 and m.field_data["step"][0] == 7
+    # every field is documented with a unit
+    assert set(pd) | set(cd) <= set(output.FIELDS)
+
+
+def pvd_entries(path):
+    root = ET.parse(path).getroot()
+    assert root.tag == "VTKFile" and root.get("type") == "Collection"
+    return [(float(d.get("timestep")), d.get("file")) for d in root.find("Collection")]
+
+
+def test_pvd_lists_frames_and_survives_resume(tmp_path):
+    s, tri = make_state()
+    series = output.VTKSeries(tmp_path, name="cut")
+    times = [1e-5, 2.5e-5]
+    for t in times:
+        s.t = t
+        series.write(s, tri)
+    entries = pvd_entries(tmp_path / "cut.pvd")
+    assert [e[0] for e in entries] == times
+    assert all((tmp_path / f).exists() for _, f in entries)
+    assert not list(tmp_path.glob(".*tmp"))  # no temporary files left behind
+
+    resumed = output.VTKSeries(tmp_path, name="cut")
+    assert len(resumed) == 2 and list(resumed.times) == times
+    s.t = 4e-5
+    new = resumed.write(s, tri)
+    entries = pvd_entries(tmp_path / "cut.pvd")
+    assert [e[0] for e in entries] == times + [4e-5]
+    assert len({f for _, f in entries}) == 3 and new.name == entries[-1][1]
+    assert meshio.read(new).field_data["time"][0] == 4e-5
+
+    # VTK's own PVD reader (what ParaView uses) sees the three time steps and the frame data
+    pv = pytest.importorskip("pyvista")
+    reader = pv.get_reader(str(tmp_path / "cut.pvd"))
+    assert reader.time_values == pytest.approx(times + [4e-5], rel=1e-15)
+    reader.set_active_time_value(4e-5)
+    assert reader.read()[0].field_data["time"][0] == 4e-5
+
+    # restart from a checkpoint at 2.5e-5 s: the later frame is dropped from the listing
+    again = output.VTKSeries(tmp_path, name="cut", truncate_after=2.5e-5)
+    assert list(again.times) == times
+    assert [e[0] for e in pvd_entries(tmp_path / "cut.pvd")] == times
+    # a frame at a time already listed supersedes it (warns)
+    s.t = 2.5e-5
+    with pytest.warns(UserWarning, match="supersedes"):
+        again.write(s, tri)
+    assert [e[0] for e in pvd_entries(tmp_path / "cut.pvd")] == times
+
+    # resume=False starts an empty (valid) collection at once
+    assert len(output.VTKSeries(tmp_path, name="cut", resume=False)) == 0
+    assert pvd_entries(tmp_path / "cut.pvd") == []
+
+
+# ---------------------------------------------------------------------- forces
+def test_forcelog_roundtrip_and_resume(tmp_path):
+    path = tmp_path / "forces.csv"
+    t = np.arange(30) * 1e-7
+    fc, ff = 180 + np.sin(t * 1e6), 50 + np.cos(t * 1e6)
+    with output.ForceLog(path, cutoff=2e5, fs=1e7, flush_every=4) as log:
+        for k in range(20):
+            log.log(t[k], 1e3 * t[k], fc[k], ff[k])
+    d = output.read_forces(path)
+    assert list(d) == list(output.FORCE_COLUMNS)
+    np.testing.assert_allclose(d["time_s"], t[:20], rtol=1e-9)
+    np.testing.assert_allclose(d["Fc_N"], fc[:20], rtol=1e-9)
+    np.testing.assert_allclose(d["Ff_N"], ff[:20], rtol=1e-9)
+    assert path.read_text().splitlines()[0] == ",".join(output.FORCE_COLUMNS)
+
+    # an interrupted write leaves a partial line: dropped on resume; appending continues
+    with open(path, "a") as f:
+        f.write("3.1e-06,0.0031,18")
+    with output.ForceLog(path, cutoff=2e5, fs=1e7) as log:
+        assert log.rows == 20
+        for k in range(20, 30):
+            log.log(t[k], 1e3 * t[k], fc[k], ff[k])
+    d2 = output.read_forces(path)
+    np.testing.assert_allclose(d2["time_s"], t, rtol=1e-9)
+    np.testing.assert_allclose(d2["Fc_N"], fc, rtol=1e-9)
+    assert path.read_text().count("time_s") == 1
+
+    # resume from a checkpoint: later rows dropped
+    output.ForceLog(path, truncate_after=t[9] * (1 + 1e-9)).close()
+    assert len(output.read_forces(path)["time_s"]) == 10
+
+
+def test_forcelog_constant_signal_filtered_exactly(tmp_path):
+    path = tmp_path / "forces.csv"
+    kw = dict(wavelength=0.01, speed=1000.0, dt=1e-7)
+    with output.ForceLog(path, **kw) as log:
+        for k in range(50):
+            log.log(k * 1e-7, k * 1e-4, 187.5, 52.25)
+    with output.ForceLog(path, **kw) as log:  # resumed filter restarts at the last filtered value
+        for k in range(50, 80):
+            log.log(k * 1e-7, k * 1e-4, 187.5, 52.25)
+    d = output.read_forces(path)
+    np.testing.assert_allclose(d["Fc_filtered_N"], 187.5, rtol=1e-12)
+    np.testing.assert_allclose(d["Ff_filtered_N"], 52.25, rtol=1e-12)
+
+
+def test_forcelog_filter_smooths_and_resume_is_continuous(tmp_path):
+    """Resuming mid-run changes the filtered curve by no more than one step of its own variation."""
+    t = np.arange(400) * 1e-7
+    fc = 180 + 20 * np.sign(np.sin(2 * np.pi * t / 2e-5))  # square wave, period 20 µs
+    kw = dict(cutoff=2e4, fs=1e7)
+    a = tmp_path / "a.csv"
+    with output.ForceLog(a, **kw) as log:
+        for k in range(400):
+            log.log(t[k], 0.0, fc[k], 0.0)
+    b = tmp_path / "b.csv"
+    for lo, hi in ((0, 200), (200, 400)):
+        with output.ForceLog(b, **kw) as log:
+            for k in range(lo, hi):
+                log.log(t[k], 0.0, fc[k], 0.0)
+    fa, fb = output.read_forces(a)["Fc_filtered_N"], output.read_forces(b)["Fc_filtered_N"]
+    np.testing.assert_allclose(fa[:200], fb[:200], rtol=1e-9)
+    assert np.ptp(fa[100:]) < 0.5 * np.ptp(fc)  # cut-off far below the square-wave frequency
+    assert abs(fb[200] - fb[199]) <= np.max(np.abs(np.diff(fa))) + 1e-9
+
+
+# ---------------------------------------------------------------------- plots
+def check_png(path, min_bytes=5000):
+    assert path.exists() and path.stat().st_size > min_bytes
+    img = mpimg.imread(path)
+    assert img.ndim == 3 and img.shape[0] > 200 and img.shape[1] > 200
+    assert img[..., :3].std() > 0.01  # not blank
+    return img
+
+
+def test_plot_forces(tmp_path):
+    path = tmp_path / "forces.csv"
+    with output.ForceLog(path, wavelength=0.02, speed=1000.0, dt=1e-6) as log:
+        for k in range(1000):
+            s = k * 1e-3
+            log.log(k * 1e-6, s, 190 * (1 - np.exp(-s / 0.1)) + 5 * np.sin(300 * s),
+                    50 * (1 - np.exp(-s / 0.1)))
+    steady = output.plot_forces(path, tmp_path / "forces.png", window=(0.5, 1.0),
+                                paper={"Fc": 196.0, "Ff": 62.0})
+    check_png(tmp_path / "forces.png")
+    assert steady["Fc"] == pytest.approx(190.0, abs=2.0)
+    assert steady["Ff"] == pytest.approx(50.0, abs=1.0)
+
+
+@pytest.mark.parametrize("backend", ["matplotlib", "auto"])
+def test_plot_fields_and_mesh(tmp_path, backend):
+    s, tri = make_state()
+    tool = Tool.from_cut(0.25, 0.05, x_tip=0.8, radius=0.025)
+    png = tmp_path / f"fields_{backend}.png"
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # "auto" warns if it has to fall back
+        used = output.plot_fields(s, tri, png, tool=tool, zoom=0.15, backend=backend,
+                                  title="t = 0.1 ms")
+    assert used in ("pyvista", "matplotlib") and (backend == "auto" or used == backend)
+    check_png(png)
+    output.plot_mesh(s.x, tri, tmp_path / "mesh.png", tool=tool)
+    check_png(tmp_path / "mesh.png")
+    with pytest.raises(KeyError, match="unknown field"):
+        output.plot_fields(s, tri, png, fields=("nope",), backend="matplotlib")
+
+
+# ---------------------------------------------------------------------- summary
+def test_write_summary_numpy(tmp_path):
+    data = {"Fc": np.float64(187.25), "n": np.int64(5), "ok": np.bool_(True),
+            "hist": np.arange(3, dtype=np.float32), "nested": {"a": [np.float32(0.5), (1, 2)]},
+            "bad": float("nan"), "path": tmp_path}
+    p = output.write_summary(tmp_path / "sub" / "summary.json", data)
+    back = json.loads(p.read_text())
+    assert back == {"Fc": 187.25, "n": 5, "ok": True, "hist": [0.0, 1.0, 2.0],
+                    "nested": {"a": [0.5, [1, 2]]}, "bad": None, "path": str(tmp_path)}
