@@ -247,3 +247,16 @@ def test_write_summary_numpy(tmp_path):
     back = json.loads(p.read_text())
     assert back == {"Fc": 187.25, "n": 5, "ok": True, "hist": [0.0, 1.0, 2.0],
                     "nested": {"a": [0.5, [1, 2]]}, "bad": None, "path": str(tmp_path)}
+
+
+def test_plot_fields_falls_back_to_matplotlib_with_warning(tmp_path, monkeypatch):
+    def no_opengl(*args, **kwargs):
+        raise RuntimeError("no OpenGL context")
+
+    monkeypatch.setattr(output, "_plot_fields_pyvista", no_opengl)
+    s, tri = make_state()
+    with pytest.warns(UserWarning, match="falling back to matplotlib"):
+        assert output.plot_fields(s, tri, tmp_path / "f.png", fields=("von_mises",)) == "matplotlib"
+    check_png(tmp_path / "f.png")
+    with pytest.raises(RuntimeError, match="OpenGL"):
+        output.plot_fields(s, tri, tmp_path / "f.png", backend="pyvista")
