@@ -251,8 +251,11 @@ class ImplicitIntegrator:
             ok_p = True
             if self.np_:
                 corr_p = gamma * np.linalg.norm(delta[self.nu:])
-                ok_p = corr_p <= opt.tol * max(np.linalg.norm(p), 1e-30) \
-                    and ev.norms["R_p"] <= opt.tol * max(ev.norms["scale_p"], 1e-30)
+                # round-off floors: a body at rest has p ≈ 0 and R_p ≈ 0, relative tests then fail
+                eps = np.finfo(float).eps
+                p_floor = 1e3 * eps * self.problem.material.E * np.sqrt(self.np_)
+                ok_p = (corr_p <= max(opt.tol * np.linalg.norm(p), p_floor)) \
+                    and ev.norms["R_p"] <= max(opt.tol * ev.norms["scale_p"], 1e3 * eps * self.dV0.sum())
             history.append({"iteration": it, "gamma": gamma, **{k: float(v) for k, v in ev.norms.items()}})
             if ok_u and ok_p:
                 return self._finish(s, x, p, ev, h, t_new, it)

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["rectangle", "edge_nodes", "distort"]
+__all__ = ["rectangle", "edge_nodes", "distort", "graded_workpiece"]
 
 
 def rectangle(lx: float, ly: float, nx: int, ny: int, *, origin=(0.0, 0.0),
@@ -71,3 +71,70 @@ def distort(points: np.ndarray, amplitude: float, seed: int = 0) -> np.ndarray:
     interior = np.all((points > lo + tol) & (points < hi - tol), axis=1)
     out[interior] += rng.uniform(-amplitude, amplitude, size=(int(interior.sum()), 2))
     return out
+
+
+def _row_levels(height: float, fine_depth: float, s_fine: float, s_coarse: float) -> np.ndarray:
+    """y levels from the top down: uniform s_fine in the top layer, then geometric growth."""
+    y_band = height - fine_depth
+    n_fine = max(1, int(round(fine_depth / s_fine)))
+    levels = list(height - np.arange(n_fine + 1) * (fine_depth / n_fine))
+    y, s = y_band, fine_depth / n_fine
+    growth = 1.3
+    while y > 1e-12:
+        s = min(s * growth, s_coarse)
+        if y - s < 0.5 * s:  # last row: land exactly on the bottom
+            y = 0.0
+        else:
+            y -= s
+        levels.append(y)
+    return np.array(levels)
+
+
+def graded_workpiece(length: float, height: float, fine_depth: float, s_fine: float,
+                     s_coarse: float) -> tuple[np.ndarray, np.ndarray]:
+    """Initial particle cloud of the workpiece: fine in the layer that will be cut, coarse below.
+
+    Rows of particles at the spacing of their depth (``s_fine`` down to ``fine_depth`` below the
+    top, then growing by 1.3 per row up to ``s_coarse``), alternate rows shifted by half a spacing
+    so the Delaunay triangles are close to equilateral; every row keeps a particle on both side
+    edges. The paper's case (2 × 0.5 mm, 0.025 / 0.1 mm, 0.15 mm fine layer) gives 810
+    particles, like the paper's 787.
+
+    Returns
+    -------
+    points (n, 2), triangles (nelem, 3)
+        Counter-clockwise constrained Delaunay triangulation (the rectangle's edges are segments).
+    """
+    from .remesh import constrained_delaunay
+
+    for name, value in (("length", length), ("height", height), ("fine_depth", fine_depth),
+                        ("s_fine", s_fine), ("s_coarse", s_coarse)):
+        if not value > 0:
+            raise ValueError(f"{name} must be > 0, got {value}")
+    if fine_depth > height:
+        raise ValueError(f"fine_depth ({fine_depth}) must be <= height ({height})")
+    levels = _row_levels(height, fine_depth, s_fine, s_coarse)
+    rows = []
+    for k, y in enumerate(levels):
+        spacing = s_fine if y >= height - fine_depth - 1e-12 else max(s_fine, levels[k - 1] - y)
+        n = max(1, int(round(length / spacing)))
+        xs = np.linspace(0.0, length, n + 1)
+        if k % 2 == 1 and n > 1:
+            xs = np.concatenate([[0.0], 0.5 * (xs[:-1] + xs[1:]), [length]])
+        rows.append(np.column_stack([xs, np.full(xs.shape, y)]))
+    points = np.vstack(rows)
+    # boundary loop, counter-clockwise: bottom row (left→right), right edge up, top row, left down
+    tol = 1e-9 * max(length, height)
+    idx = np.arange(points.shape[0])
+    bottom = idx[np.abs(points[:, 1]) < tol]
+    bottom = bottom[np.argsort(points[bottom, 0])]
+    right = idx[(np.abs(points[:, 0] - length) < tol)]
+    right = right[np.argsort(points[right, 1])]
+    top = idx[np.abs(points[:, 1] - height) < tol]
+    top = top[np.argsort(-points[top, 0])]
+    left = idx[np.abs(points[:, 0]) < tol]
+    left = left[np.argsort(-points[left, 1])]
+    loop = np.concatenate([bottom, right[1:], top[1:], left[1:-1]])
+    segments = np.vstack([loop, np.roll(loop, -1)])
+    t = constrained_delaunay(points.T, segments)
+    return points, np.ascontiguousarray(t.T)

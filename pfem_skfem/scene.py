@@ -1,0 +1,285 @@
+"""A cutting scene as data: a TOML file, validated on load, that says everything a run models.
+
+Every key has a type, a unit (in its name: ``_mm``, ``_m_s``, ``_K``, …), an allowed range and a
+default or "required". Unknown keys, missing required keys, wrong types and out-of-range values
+raise :class:`SceneError` naming the key and the allowed range before any work starts. The shipped
+examples (``validation/scenes/*.toml``, ``pfem_skfem/scenes/demo.toml``) comment every key.
+
+The scene is converted to the core's units (DESIGN.md §2: mm, s, N, MPa, K, t/mm³) here and only
+here: cutting speed m/s → mm/s, density kg/m³ → t/mm³, conductivity W/(m·K) = N/(s·K).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import tomllib
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+from .material import AISI_4340, JohnsonCook
+
+__all__ = ["SceneError", "Scene", "load_scene", "parse_scene", "demo_scene_path", "SCHEMA"]
+
+
+class SceneError(ValueError):
+    """A scene file is invalid; the message names the key and what is allowed."""
+
+
+@dataclass(frozen=True)
+class Key:
+    """Schema of one scene key: type, default (``REQUIRED`` if none), range, description."""
+
+    kind: type | tuple
+    default: Any
+    lo: float | None = None
+    hi: float | None = None
+    lo_open: bool = False
+    hi_open: bool = False
+    choices: tuple | None = None
+    doc: str = ""
+
+    def allowed(self) -> str:
+        if self.choices is not None:
+            return "one of " + ", ".join(repr(c) for c in self.choices)
+        parts = []
+        if self.lo is not None:
+            parts.append(f"{'>' if self.lo_open else '>='} {self.lo:g}")
+        if self.hi is not None:
+            parts.append(f"{'<' if self.hi_open else '<='} {self.hi:g}")
+        name = {float: "a number", int: "an integer", bool: "true or false", str: "a string",
+                list: "a list"}.get(self.kind, str(self.kind))
+        return name + (" " + " and ".join(parts) if parts else "")
+
+
+REQUIRED = object()
+
+# Section → key → schema. Units are part of the key names.
+SCHEMA: dict[str, dict[str, Key]] = {
+    "scene": {
+        "name": Key(str, REQUIRED, doc="short name, used for output folders"),
+        "description": Key(str, "", doc="free text"),
+    },
+    "workpiece": {
+        "length_mm": Key(float, 2.0, 0.0, None, lo_open=True, doc="workpiece length along x"),
+        "height_mm": Key(float, 0.5, 0.0, None, lo_open=True, doc="workpiece height along y"),
+        "temperature_K": Key(float, 293.0, 0.0, None, lo_open=True, doc="initial temperature θ₀"),
+    },
+    "material": {
+        "preset": Key(str, "AISI_4340", choices=("AISI_4340",), doc="parameter set"),
+        "E_MPa": Key(float, None, 0.0, None, lo_open=True, doc="Young's modulus"),
+        "nu": Key(float, None, -1.0, 0.5, lo_open=True, hi_open=True, doc="Poisson's ratio"),
+        "density_kg_m3": Key(float, None, 0.0, None, lo_open=True, doc="mass density"),
+        "conductivity_W_mK": Key(float, None, 0.0, None, doc="thermal conductivity"),
+        "specific_heat_J_kgK": Key(float, None, 0.0, None, lo_open=True, doc="specific heat"),
+        "A_MPa": Key(float, None, 0.0, None, doc="JC initial yield stress"),
+        "B_MPa": Key(float, None, 0.0, None, doc="JC hardening modulus"),
+        "n": Key(float, None, 0.0, None, doc="JC hardening exponent"),
+        "C": Key(float, None, 0.0, None, doc="JC rate coefficient"),
+        "m": Key(float, None, 0.0, None, lo_open=True, doc="JC thermal-softening exponent"),
+        "eps_rate0_1_s": Key(float, None, 0.0, None, lo_open=True, doc="JC reference strain rate"),
+        "T_melt_K": Key(float, None, 0.0, None, lo_open=True, doc="melting temperature"),
+        "T_room_K": Key(float, None, 0.0, None, lo_open=True, doc="room temperature of JC"),
+        "eta_p": Key(float, None, 0.0, 1.0, doc="fraction of plastic work turned into heat"),
+    },
+    "tool": {
+        "rake_angle_deg": Key(float, 0.0, -45.0, 45.0, True, True, doc="rake angle from the vertical"),
+        "flank_angle_deg": Key(float, 5.0, 0.0, 30.0, True, True, doc="flank angle from the horizontal"),
+        "radius_mm": Key(float, 0.025, 0.0, None, doc="tip radius (0 = sharp)"),
+        "friction": Key(float, 0.0, 0.0, None, doc="Coulomb coefficient μ (0 = frictionless)"),
+        "penalty_scale": Key(float, 1.0, 0.0, None, lo_open=True,
+                             doc="implicit penalty κ = scale·m_node/h² (Eq. 86)"),
+    },
+    "cut": {
+        "depth_mm": Key(float, 0.1, 0.0, None, lo_open=True, doc="depth of cut d"),
+        "speed_m_s": Key(float, REQUIRED, 0.0, 1000.0, lo_open=True, doc="cutting speed V"),
+        "travel_mm": Key(float, REQUIRED, 0.0, None, lo_open=True, doc="tool travel to simulate"),
+        "start_gap_mm": Key(float, 0.002, 0.0, None, doc="gap between rake face and workpiece at t = 0"),
+    },
+    "scheme": {
+        "name": Key(str, REQUIRED, choices=("explicit", "implicit"), doc="time integrator"),
+        "formulation": Key(str, "mixed", choices=("mixed", "irreducible"), doc="element"),
+    },
+    "physics": {
+        "thermal": Key(bool, True, doc="solve the heat equation (staggered)"),
+        "rate_dependent": Key(bool, True, doc="Johnson–Cook rate term"),
+    },
+    "mesh": {
+        "spacing_fine_mm": Key(float, 0.025, 0.0, None, lo_open=True, doc="particle spacing in the cut layer"),
+        "spacing_coarse_mm": Key(float, 0.1, 0.0, None, lo_open=True, doc="spacing at the bottom"),
+        "fine_depth_mm": Key(float, 0.15, 0.0, None, lo_open=True,
+                             doc="thickness of the fine top layer (≥ depth of cut)"),
+        "h_min_mm": Key(float, 0.004, 0.0, None, lo_open=True, doc="critical distance h_min (Eq. 76)"),
+        "refine_tolerance_MPa_s": Key(float, 1e7, 0.0, None,
+                                      doc="plastic power σ_JC·ė^p above which elements get a particle"),
+        "keep_boundary": Key(bool, True, doc="never remove boundary particles (area exactly kept)"),
+    },
+    "remesh": {
+        "every_mm": Key(float, 0.002, 0.0, None, lo_open=True, doc="tool travel between remeshes"),
+        "min_quality": Key(float, 0.1, 0.0, 1.0, doc="remesh early below this element quality"),
+    },
+    "explicit": {
+        "cfl": Key(float, 0.8, 0.0, 1.0, lo_open=True, doc="C of Eq. 69"),
+        "time_step_rule": Key(str, "min", choices=("min", "paper", "element"), doc="stable-step rule"),
+    },
+    "implicit": {
+        "steps_per_mm": Key(float, 2500.0, 0.0, None, lo_open=True, doc="time steps per mm of travel"),
+        "tolerance": Key(float, 1e-4, 0.0, 1.0, True, True, doc="TOL of Eqs. 63–64 and 67–68"),
+        "max_iterations": Key(int, 15, 1, None, doc="Newton iterations before a step cut"),
+        "max_cuts": Key(int, 6, 0, None, doc="step halvings before the run stops"),
+    },
+    "output": {
+        "frame_every_mm": Key(float, 0.05, 0.0, None, lo_open=True, doc="VTK frame cadence (travel)"),
+        "force_every_mm": Key(float, 0.0004, 0.0, None, lo_open=True,
+                              doc="force sample cadence (travel): mean over the interval"),
+        "checkpoint_every_mm": Key(float, 0.02, 0.0, None, lo_open=True, doc="checkpoint cadence"),
+        "filter_wavelength_mm": Key(float, 0.02, 0.0, None, lo_open=True,
+                                    doc="low-pass cut-off wavelength of the filtered force"),
+        "steady_window_mm": Key(list, None, doc="[a, b] travel window of the steady force"),
+        "plots": Key(bool, True, doc="write PNG plots at the end"),
+    },
+}
+
+
+@dataclass(frozen=True)
+class Scene:
+    """A validated scene: ``data[section][key]`` in the scene file's units, plus derived objects."""
+
+    data: dict
+    source: str = ""
+
+    def __getitem__(self, section: str) -> dict:
+        return self.data[section]
+
+    @property
+    def name(self) -> str:
+        return self.data["scene"]["name"]
+
+    @property
+    def speed(self) -> float:
+        """Cutting speed V in mm/s."""
+        return 1000.0 * self.data["cut"]["speed_m_s"]
+
+    @property
+    def steady_window(self) -> tuple[float, float]:
+        w = self.data["output"]["steady_window_mm"]
+        travel = self.data["cut"]["travel_mm"]
+        return (0.6 * travel, travel) if w is None else (float(w[0]), float(w[1]))
+
+    def material(self) -> JohnsonCook:
+        """The Johnson–Cook parameters in core units (preset with the scene's overrides)."""
+        m = self.data["material"]
+        base = {"AISI_4340": AISI_4340}[m["preset"]]
+        over = {}
+        direct = {"E_MPa": "E", "nu": "nu", "A_MPa": "A", "B_MPa": "B", "n": "n", "C": "C", "m": "m",
+                  "eps_rate0_1_s": "eps_rate0", "T_melt_K": "T_melt", "T_room_K": "T_room",
+                  "eta_p": "eta_p", "conductivity_W_mK": "conductivity"}
+        for key, attr in direct.items():
+            if m.get(key) is not None:
+                over[attr] = float(m[key])
+        if m.get("density_kg_m3") is not None:
+            over["density"] = m["density_kg_m3"] * 1e-12       # kg/m³ → t/mm³
+        density = over.get("density", base.density)
+        if m.get("specific_heat_J_kgK") is not None:
+            # c_p in J/(kg K) = 1e6 mm²/(s² K); ρ c_p in N/(mm² K)
+            over["rho_cp"] = density * m["specific_heat_J_kgK"] * 1e6
+        elif "density" in over:
+            over["rho_cp"] = density * base.specific_heat
+        mat = base.replace(**over) if over else base
+        if not self.data["physics"]["rate_dependent"]:
+            mat = mat.rate_independent()
+        return mat
+
+    def to_toml(self) -> str:
+        """The scene's source text (written beside the outputs so a run can be resumed)."""
+        return self.source
+
+
+def _check_value(section: str, key: str, spec: Key, value):
+    where = f"[{section}] {key}"
+    if spec.kind is float and isinstance(value, int) and not isinstance(value, bool):
+        value = float(value)
+    if spec.kind is list:
+        if not (isinstance(value, list) and len(value) == 2
+                and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value)):
+            raise SceneError(f"{where} must be a list of two numbers [a, b], got {value!r}")
+        if not value[0] < value[1]:
+            raise SceneError(f"{where} must satisfy a < b, got {value!r}")
+        return [float(v) for v in value]
+    if not isinstance(value, spec.kind) or (spec.kind is not bool and isinstance(value, bool)):
+        raise SceneError(f"{where} must be {spec.allowed()}, got {value!r}")
+    if spec.choices is not None and value not in spec.choices:
+        raise SceneError(f"{where} must be {spec.allowed()}, got {value!r}")
+    if spec.kind in (float, int):
+        if not math.isfinite(value):
+            raise SceneError(f"{where} must be finite, got {value!r}")
+        bad_lo = spec.lo is not None and (value <= spec.lo if spec.lo_open else value < spec.lo)
+        bad_hi = spec.hi is not None and (value >= spec.hi if spec.hi_open else value > spec.hi)
+        if bad_lo or bad_hi:
+            raise SceneError(f"{where} = {value!r} is out of range: must be {spec.allowed()}")
+    return value
+
+
+def parse_scene(text: str) -> Scene:
+    """Parse and validate scene TOML text; raise :class:`SceneError` on the first problem."""
+    try:
+        raw = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as err:
+        raise SceneError(f"scene is not valid TOML: {err}") from None
+    for section in raw:
+        if section not in SCHEMA:
+            raise SceneError(f"unknown section [{section}]; allowed: {', '.join(SCHEMA)}")
+        if not isinstance(raw[section], dict):
+            raise SceneError(f"[{section}] must be a table")
+    data: dict = {}
+    for section, keys in SCHEMA.items():
+        given = raw.get(section, {})
+        for key in given:
+            if key not in keys:
+                raise SceneError(f"unknown key [{section}] {key}; allowed: {', '.join(keys)}")
+        data[section] = {}
+        for key, spec in keys.items():
+            if key in given:
+                data[section][key] = _check_value(section, key, spec, given[key])
+            elif spec.default is REQUIRED:
+                raise SceneError(f"missing required key [{section}] {key} ({spec.allowed()}: {spec.doc})")
+            else:
+                data[section][key] = spec.default
+    # cross-key rules
+    d = data["cut"]["depth_mm"]
+    if d >= data["workpiece"]["height_mm"]:
+        raise SceneError(f"[cut] depth_mm = {d} must be smaller than [workpiece] height_mm "
+                         f"= {data['workpiece']['height_mm']}")
+    if data["mesh"]["fine_depth_mm"] < d:
+        raise SceneError(f"[mesh] fine_depth_mm = {data['mesh']['fine_depth_mm']} must be >= "
+                         f"[cut] depth_mm = {d} (the cut layer must be finely meshed)")
+    if data["mesh"]["fine_depth_mm"] > data["workpiece"]["height_mm"]:
+        raise SceneError("[mesh] fine_depth_mm must be <= [workpiece] height_mm")
+    if data["mesh"]["spacing_coarse_mm"] < data["mesh"]["spacing_fine_mm"]:
+        raise SceneError("[mesh] spacing_coarse_mm must be >= spacing_fine_mm")
+    if data["mesh"]["h_min_mm"] >= data["mesh"]["spacing_fine_mm"]:
+        raise SceneError(f"[mesh] h_min_mm = {data['mesh']['h_min_mm']} must be < spacing_fine_mm "
+                         f"= {data['mesh']['spacing_fine_mm']}")
+    if data["cut"]["travel_mm"] >= data["workpiece"]["length_mm"]:
+        raise SceneError("[cut] travel_mm must be smaller than [workpiece] length_mm")
+    scene = Scene(data=data, source=text)
+    try:
+        scene.material()
+    except ValueError as err:
+        raise SceneError(f"[material] {err}") from None
+    return scene
+
+
+def load_scene(path: str | Path) -> Scene:
+    """Read and validate a scene file."""
+    path = Path(path)
+    if not path.is_file():
+        raise SceneError(f"scene file not found: {path}")
+    return parse_scene(path.read_text())
+
+
+def demo_scene_path() -> Path:
+    """Path of the shipped demo scene (a coarse cut that runs in about a minute)."""
+    return Path(str(resources.files("pfem_skfem") / "scenes" / "demo.toml"))

@@ -1,0 +1,91 @@
+"""Write the paper's reference scenes (DESIGN.md §8) into validation/scenes/.
+
+One file per cutting speed of Tables 4–6 (1 mm of travel up to 20 m/s, 0.5 mm above, Table 5),
+for the scheme given in the file (the CLI's ``--scheme`` runs the other). Every key is commented.
+Run: ``python validation/make_scenes.py``.
+"""
+
+from pathlib import Path
+
+TEMPLATE = '''# AISI 4340 orthogonal cut at {speed:g} m/s: the reference case of the paper (DESIGN.md §8).
+# Units are part of every key's name. Keys left out take the defaults of pfem_skfem/scene.py.
+
+[scene]
+name = "aisi4340_{speed:g}"              # short name, used for output folders
+description = "Paper Sect. 7: 2 x 0.5 mm workpiece, d = 0.1 mm, rake 0, flank 5 deg, R = 0.025 mm, {speed:g} m/s"
+
+[workpiece]
+length_mm = 2.0                   # workpiece length along x (mm), > 0
+height_mm = 0.5                   # workpiece height along y (mm), > 0
+temperature_K = 293.0             # initial temperature (K); bottom and left edges stay at it
+
+[material]
+preset = "AISI_4340"              # Johnson-Cook parameters of the paper's Tables 1-2
+# any parameter can be overridden, e.g. A_MPa = 792.0, C = 0.014, conductivity_W_mK = 50.0
+
+[tool]
+rake_angle_deg = 0.0              # rake angle from the vertical (deg), in (-45, 45)
+flank_angle_deg = 5.0             # flank angle from the horizontal (deg), in (0, 30)
+radius_mm = 0.025                 # tip radius (mm), >= 0 (0 = sharp tool)
+friction = 0.0                    # Coulomb coefficient; the paper's cases are frictionless
+penalty_scale = 1.0               # implicit penalty kappa = scale * m_node / h^2 (Eq. 86), > 0
+
+[cut]
+depth_mm = 0.1                    # depth of cut (mm), < workpiece height
+speed_m_s = {speed:g}                 # cutting speed (m/s), in (0, 1000]
+travel_mm = {travel:g}                 # tool travel simulated (mm) (paper: 1 mm, 0.5 mm above 20 m/s)
+start_gap_mm = 0.002              # gap between rake face and workpiece at t = 0 (mm), >= 0
+
+[scheme]
+name = "{scheme}"               # "explicit" (central difference) or "implicit" (trapezoidal Newton)
+formulation = "mixed"             # "mixed" (P1/P1 + PPP, locking-free) or "irreducible" (locks)
+
+[physics]
+thermal = true                    # solve the heat equation (staggered, isothermal split)
+rate_dependent = true             # Johnson-Cook strain-rate term
+
+[mesh]
+spacing_fine_mm = 0.025           # initial particle spacing in the layer that is cut (mm)
+spacing_coarse_mm = 0.1           # initial spacing at the bottom (mm), >= spacing_fine_mm
+fine_depth_mm = 0.15              # thickness of the fine top layer (mm), >= depth of cut
+h_min_mm = 0.004                  # critical distance: no two particles closer (mm) (paper: 0.004)
+refine_tolerance_MPa_s = 1e7      # elements with plastic power sigma*eps_rate above this get a particle
+keep_boundary = true              # never remove boundary particles (area kept to round-off)
+
+[remesh]
+every_mm = 0.002                  # tool travel between remeshes (mm) (paper: 0.002)
+min_quality = 0.1                 # remesh earlier if an element's shape ratio drops below this
+
+[explicit]
+cfl = 0.8                         # C of Eq. 69, in (0, 1]
+time_step_rule = "min"            # "min" of paper and element estimates, "paper" (Eq. 69) or "element"
+
+[implicit]
+steps_per_mm = 2500               # time steps per mm of tool travel (paper Table 3: 2500)
+tolerance = 1e-4                  # Newton tolerance of Eqs. 63-64 and 67-68
+max_iterations = 15               # Newton iterations before the step is cut in half
+max_cuts = 6                      # step halvings before the run stops with an error
+
+[output]
+frame_every_mm = 0.05             # VTK frame cadence (mm of travel)
+force_every_mm = 0.0004           # force sample cadence (mm of travel); each sample is the interval mean
+checkpoint_every_mm = 0.02        # checkpoint cadence (mm of travel)
+filter_wavelength_mm = 0.02       # low-pass cut-off wavelength of the filtered force (mm of travel)
+steady_window_mm = [{wa:g}, {wb:g}]       # travel window of the steady cutting and feed forces (mm)
+plots = true                      # write forces.png and fields.png at the end
+'''
+
+HERE = Path(__file__).parent / "scenes"
+
+
+def main():
+    HERE.mkdir(exist_ok=True)
+    for speed in (1, 3, 5, 7, 10, 13, 15, 17, 20, 23, 25, 26, 27, 28, 29, 30):
+        travel = 1.0 if speed <= 20 else 0.5
+        text = TEMPLATE.format(speed=speed, travel=travel, scheme="explicit" if speed >= 27 else "implicit",
+                               wa=0.5 * travel, wb=travel)
+        (HERE / f"aisi4340_{speed}.toml").write_text(text)
+
+
+if __name__ == "__main__":
+    main()
