@@ -12,7 +12,7 @@ TEMPLATE = '''# AISI 4340 orthogonal cut at {speed:g} m/s: the reference case of
 
 [scene]
 name = "aisi4340_{speed:g}"              # short name, used for output folders
-description = "Paper Sect. 7: 2 x 0.5 mm workpiece, d = 0.1 mm, rake 0, flank 5 deg, R = 0.025 mm, {speed:g} m/s"
+description = "Paper Sect. 7, {speed:g} m/s"   # free text: 2 x 0.5 mm workpiece, d = 0.1 mm, rake 0, flank 5 deg, R = 0.025 mm
 
 [workpiece]
 length_mm = 2.0                   # workpiece length along x (mm), > 0
