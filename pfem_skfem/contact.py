@@ -14,6 +14,9 @@ Conventions shared by every function here:
 
 Coulomb friction is an extension (the paper's cases are frictionless): every function takes
 ``mu = 0`` by default and then does no tangential work at all.
+
+:class:`ToolContact` wraps these functions into the contact model both integrators call
+(:class:`pfem_skfem.explicit.ExplicitContact`, :class:`pfem_skfem.implicit.ImplicitContact`).
 """
 
 from __future__ import annotations
@@ -36,6 +39,7 @@ __all__ = [
     "LowPassFilter",
     "smooth_history",
     "steady_value",
+    "ToolContact",
 ]
 
 
@@ -248,16 +252,19 @@ class CorrectorResult:
 
     Attributes
     ----------
-    x, v : ndarray, shape (n, 2)
-        Corrected positions (mm) and velocities (mm/s) at t_{n+1}: copies of the predictions with
-        the contact nodes moved onto the tool surface.
+    x : ndarray, shape (n, 2)
+        Corrected positions (mm) at t_{n+1}: a copy of the prediction with the contact nodes moved
+        onto the tool surface.
+    v : ndarray, shape (n, 2) or None
+        Corrected velocities (mm/s) at t_{n+1} (None if no ``v_pred`` was given).
     a_corr : ndarray, shape (n, 2)
         Contact acceleration correction, mm/s² (zero off contact).
     force : ndarray, shape (n, 2) or None
         Contact force on the workpiece ``m_j a_corr,j`` in N (None if no mass was given).
     force_impulse : ndarray, shape (n, 2) or None
-        Momentum-exact alternative ``m_j (v_corr − v_pred)_j / h``, N; equal to ``force`` in
-        persistent contact, different on the first (impact) step of a node. Diagnostic.
+        Momentum change ``m_j (v_corr − v_pred)_j / h``, N. With ``timing="start"`` it equals
+        ``force``; with ``"end"`` it equals it in persistent contact and differs on the first
+        (impact) step of a node. Diagnostic.
     nodes : ndarray of int, shape (k,)
         Nodes corrected (predicted g < 0).
     gap, normal, region : ndarray
@@ -276,45 +283,69 @@ class CorrectorResult:
 
 
 def predictor_corrector(x_pred, v_pred, a_pred, h, tool: Tool, candidates=None, mass=None, *,
-                        mu=0.0):
+                        mu=0.0, timing="end", x_prev=None, tool_prev: Tool | None = None):
     """Predictor–corrector contact of the explicit scheme (paper Sect. 6 and Step 7 of Sect. 3.2).
 
-    Called after Steps 2–6 of the central-difference step (Eqs. 70–73) with the *predicted* state at
-    t_{n+1} and the tool at t_{n+1}. For every candidate node with predicted ``g < 0``:
+    Called with the *predicted* positions at t_{n+1} and the tool at t_{n+1}. Every candidate node
+    with predicted ``g < 0`` is put exactly on the tool surface, ``x_corr = x_pred − g n`` (its
+    closest point on the tool), and gets a normal acceleration correction ``a_corr = a_N n``,
+    ``a_N > 0``. *When* that acceleration is taken to act fixes its weight in the position update,
+    hence the factor; both readings are offered, and the integrator uses ``timing="start"``.
 
-    * **position**: put the node exactly on the tool surface, ``x_corr = x_pred − g n`` (its closest
-      point on the tool).
-    * **acceleration**: the correction is applied directly to the same step, as if it had been part
-      of the acceleration in the displacement update Eq. 70, ``u_{n+1} = u_n + h v_n + h²/2 a_n``::
+    ``timing="start"`` — the force acts at t_n (the paper's Eq., the convention of
+    :class:`pfem_skfem.explicit.ExplicitIntegrator` and of :class:`ToolContact`)::
 
-          x_corr = x_pred + (h²/2) a_corr   ⇒   a_corr = −2 g / h² n
+        a_corr = −g n / h²,   x_corr = x_pred + h² a_corr,   v_corr = v_pred + h a_corr
 
-      The paper (and DESIGN.md §6) write ``a_corr = g_N/h² n`` (their g_N is the penetration depth).
-      That 1/h² weight is the leapfrog one, where a correction enters the *next* step's update with
-      weight h². Here the node is placed on the surface at the end of *this* step, so the weight is
-      h²/2 and the factor is 2/h². This is also the factor that gives the right force: a node
-      pressed against the tool by a steady acceleration f (|v_rel·n| = 0 at the start of the step)
-      penetrates by h² f/2 per step, and m a_corr = m f exactly (tested); 1/h² would report m f/2.
-    * **velocity**: the approaching part of the normal velocity relative to the (moving) tool is
-      removed, ``v_corr = v_pred − min((v_pred − V_tool)·n, 0) n``; the tangential velocity is kept
-      when frictionless. A node that penetrated but already separates keeps its velocity (the
-      constraint is unilateral).
-    * **friction** (optional, ``mu > 0``): a velocity return map. The stick trial is the tangential
-      acceleration that stops the relative slip within the step, ``a_T = −v_T,rel/h``; it is limited
-      by ``|a_T| ≤ μ |a_corr·n|`` (slip), and applied to the velocity, ``v += h a_T t``. The position
-      is not moved tangentially (it would leave the arc); the effect enters through ``h v_{n+1}`` of
-      the next step. No tangential history is needed.
+    The integrator adds a_corr to a_n and h/2·a_corr to v_n retroactively, so the half-step velocity
+    gains the impulse h·a_corr and the central-difference predictor moves the node by h² a_corr,
+    exactly onto the surface. The contact force of the step is ``m a_corr`` and equals the momentum
+    change ``m (v_corr − v_pred)/h`` (``force_impulse``). **Steady pressing**: a node resting on the
+    tool and pressed into it by a steady acceleration f (e.g. f = f_ext/m, or the internal force
+    of a quasi-static body) reports ``m f/2`` on its first contact step and ``m f`` on every later
+    step. The reason is the full-step velocity of central differences, ``v_{n+1} = v_{n+½} +
+    h/2 a_{n+1}``: it carries half a step of the pressing acceleration, ``h f/2`` into the tool,
+    which the contact only cancels in the next step. The first step starts from rest (v_n·n = 0) and
+    the predictor penetrates by ``h² f/2`` only; every later step starts with ``h f/2`` and penetrates
+    by ``h (h f/2) + h² f/2 = h² f``. Over N steps the tool receives the impulse ``m f h (N − ½)``; the
+    missing ``m f h/2`` is the momentum the reporting convention leaves in ``v_{n+1}`` (tested in
+    ``tests/test_contact_integration.py``).
 
-    The corrected x and v replace the predictions; the acceleration used in the next step's Eq. 70
-    must stay ``a_pred`` (the correction has already acted through x and v; adding a_corr to the
-    acceleration as well would apply it twice and make the contact force alternate between 2 f and
-    0). No penalty stiffness is involved, so the contact does not restrict the stable time step.
+    ``timing="end"`` — the correction acts within this step, through the h²/2 weight of Eq. 70,
+    ``u_{n+1} = u_n + h v_n + h²/2 a_n``, and the corrected x and v *replace* the predictions::
+
+        x_corr = x_pred + (h²/2) a_corr   ⇒   a_corr = −2 g / h² n
+
+    and the approaching part of the normal velocity relative to the (moving) tool is removed,
+    ``v_corr = v_pred − min((v_pred − V_tool)·n, 0) n`` (a separating node keeps its velocity). A
+    node pressed by a steady f penetrates by h² f/2 per step and ``m a_corr = m f`` exactly
+    (tested), from the first step on. The acceleration used in the next step's Eq. 70 must stay
+    ``a_pred`` (adding a_corr as well would apply it twice and make the force alternate between
+    2 f and 0). This is a self-contained velocity-Verlet variant; the integrators do not use it.
+
+    No penalty stiffness is involved in either reading, so the contact does not restrict the stable
+    time step. The constraint is unilateral: a node whose prediction lies outside the tool is
+    untouched.
+
+    **Friction** (optional, ``mu > 0``): a tangential acceleration ``a_T t`` (t = R₉₀ n) limited
+    by ``|a_T| ≤ μ a_N`` (Coulomb, slip), the stick trial stopping the relative slip:
+
+    * ``"start"``: the slip of the step relative to the tool, ``s_T = t·[(x_corr − x_prev) −
+      (c − c_prev)]`` (c the tool centre), is cancelled by ``a_T = −s_T / h²`` (the same h² weight);
+      ``x_corr`` and ``v_corr`` get ``h² a_T t`` and ``h a_T t``. Needs ``x_prev`` and ``tool_prev``;
+      stick holds the node where it was on a face (no tangential history is needed).
+    * ``"end"``: a velocity return map, ``a_T = −v_T,rel / h`` with v_T,rel the relative tangential
+      velocity of v_corr, applied to the velocity only (``v += h a_T t``); the position is not moved
+      tangentially, the effect enters through ``h v_{n+1}`` of the next step.
 
     Parameters
     ----------
-    x_pred, v_pred : ndarray, shape (n, 2)
-        Predicted positions (mm) and velocities (mm/s) at t_{n+1} (Eqs. 70, 71, 73).
-    a_pred : ndarray, shape (n, 2)
+    x_pred : ndarray, shape (n, 2)
+        Predicted positions at t_{n+1} (Eq. 70), mm.
+    v_pred : ndarray, shape (n, 2) or None
+        Predicted velocities at t_{n+1} (Eqs. 71, 73), mm/s. Required for ``timing="end"``; with
+        ``"start"`` it may be None (then the result's ``v`` and ``force_impulse`` are None).
+    a_pred : ndarray, shape (n, 2) or None
         Predicted acceleration at t_{n+1} (Eq. 72), mm/s². Not modified; accepted so that the call
         carries the whole predicted state (and shape-checked against x_pred).
     h : float
@@ -327,19 +358,32 @@ def predictor_corrector(x_pred, v_pred, a_pred, h, tool: Tool, candidates=None, 
         Lumped nodal masses in t; needed for ``force``.
     mu : float
         Coulomb friction coefficient (0 = frictionless, the paper's case).
+    timing : {"end", "start"}
+        When the contact force acts, see above.
+    x_prev : ndarray, shape (n, 2), optional
+        Positions at t_n (``timing="start"`` with ``mu > 0``).
+    tool_prev : Tool, optional
+        Tool at t_n (``timing="start"`` with ``mu > 0``).
 
     Returns
     -------
     CorrectorResult
     """
+    if timing not in ("end", "start"):
+        raise ValueError(f"timing must be 'end' or 'start', got {timing!r}")
     x_pred = np.asarray(x_pred, dtype=float)
-    v_pred = np.asarray(v_pred, dtype=float)
-    if np.shape(a_pred) != x_pred.shape or v_pred.shape != x_pred.shape:
+    if v_pred is None and timing == "end":
+        raise ValueError("timing='end' needs v_pred")
+    v_pred = None if v_pred is None else np.asarray(v_pred, dtype=float)
+    if (a_pred is not None and np.shape(a_pred) != x_pred.shape) or \
+            (v_pred is not None and v_pred.shape != x_pred.shape) or x_pred.ndim != 2:
         raise ValueError("x_pred, v_pred and a_pred must all have shape (n, 2)")
     if h <= 0:
         raise ValueError(f"h must be > 0 s, got {h!r}")
     if mu < 0:
         raise ValueError(f"mu must be >= 0, got {mu!r}")
+    if timing == "start" and mu > 0 and (x_prev is None or tool_prev is None):
+        raise ValueError("friction (mu > 0) with timing='start' needs x_prev and tool_prev")
     n_nodes = len(x_pred)
     idx = _candidate_indices(candidates, n_nodes)
     g, region, n, _ = tool.closest(x_pred[idx])
@@ -347,28 +391,42 @@ def predictor_corrector(x_pred, v_pred, a_pred, h, tool: Tool, candidates=None, 
     nodes, g, region, n = idx[act], g[act], region[act], n[act]
 
     x = x_pred.copy()
-    v = v_pred.copy()
+    v = None if v_pred is None else v_pred.copy()
     a_corr = np.zeros_like(x_pred)
     x[nodes] = x_pred[nodes] - g[:, None] * n
-    aN = -2.0 * g / h**2  # > 0, mm/s²
-    w = v_pred[nodes] - tool.velocity
-    wn = np.einsum("ij,ij->i", w, n)
-    vn = v_pred[nodes] - np.minimum(wn, 0.0)[:, None] * n
-    acc = aN[:, None] * n
-    if mu > 0:
-        t = _rot90(n)
-        wt = np.einsum("ij,ij->i", vn - tool.velocity, t)
-        aT = np.clip(-wt / h, -mu * aN, mu * aN)
-        vn = vn + (h * aT)[:, None] * t
-        acc = acc + aT[:, None] * t
-    v[nodes] = vn
+    if timing == "start":
+        aN = -g / h**2  # > 0, mm/s²
+        acc = aN[:, None] * n
+        if mu > 0:
+            t = _rot90(n)
+            slip = np.einsum("ij,ij->i", (x[nodes] - np.asarray(x_prev, dtype=float)[nodes])
+                             - (tool.centre - tool_prev.centre), t)
+            aT = np.clip(-slip / h**2, -mu * aN, mu * aN)
+            x[nodes] += (h**2 * aT)[:, None] * t
+            acc = acc + aT[:, None] * t
+        if v is not None:
+            v[nodes] = v_pred[nodes] + h * acc
+    else:
+        aN = -2.0 * g / h**2  # > 0, mm/s²
+        w = v_pred[nodes] - tool.velocity
+        wn = np.einsum("ij,ij->i", w, n)
+        vn = v_pred[nodes] - np.minimum(wn, 0.0)[:, None] * n
+        acc = aN[:, None] * n
+        if mu > 0:
+            t = _rot90(n)
+            wt = np.einsum("ij,ij->i", vn - tool.velocity, t)
+            aT = np.clip(-wt / h, -mu * aN, mu * aN)
+            vn = vn + (h * aT)[:, None] * t
+            acc = acc + aT[:, None] * t
+        v[nodes] = vn
     a_corr[nodes] = acc
 
     force = force_impulse = None
     if mass is not None:
         m = np.asarray(mass, dtype=float)[:, None]
         force = m * a_corr
-        force_impulse = m * (v - v_pred) / h
+        if v is not None:
+            force_impulse = m * (v - v_pred) / h
     return CorrectorResult(x=x, v=v, a_corr=a_corr, force=force, force_impulse=force_impulse,
                            nodes=nodes, gap=g, normal=n, region=region)
 
@@ -552,3 +610,140 @@ def steady_value(travel, force, window):
                          f"{s.max() if s.size else float('nan'):g}] mm)")
     mean = f[sel].mean(axis=0)
     return float(mean) if np.ndim(mean) == 0 else mean
+
+
+# ====================================================================== adapter for the integrators
+class ToolContact:
+    """The moving rigid tool as the contact model of both integrators.
+
+    Implements :class:`pfem_skfem.explicit.ExplicitContact` (:meth:`correction`, the
+    predictor–corrector with the integrator's ``timing="start"`` convention, a_corr = −g n/h²) and
+    :class:`pfem_skfem.implicit.ImplicitContact` (:meth:`penalty`, the penalty of Eq. 86 with its
+    consistent stiffness). Both read only their arguments and the start-of-step state: the object
+    holds no contact history, so a step that is cut and retried, or two integrators sharing one
+    ``ToolContact``, see the same contact law. (:attr:`last` keeps the latest evaluation for
+    diagnostics only.)
+
+    Parameters
+    ----------
+    tool : Tool
+        The tool at t = 0; the tool at time t is ``tool.position(t)`` (centre moved by −V t).
+    candidates : array_like, optional
+        Nodes that may touch the tool (index array or boolean mask, normally the boundary
+        particles); ``None`` = all nodes. Set it again after each remesh (:meth:`set_candidates`).
+    penalty_scale : float
+        s in κ = s·m_node/h² (paper Eq. 86: s = 1), implicit only, > 0.
+    mu : float
+        Coulomb friction coefficient, ≥ 0 (0 = frictionless, the paper's case).
+    tangential_scale : float
+        κ_T/κ of the implicit stick spring (see :func:`penalty_contact`).
+    travel : callable, optional
+        ``travel(t)`` → tool travel in mm along −x at time t (s), replacing ``V t``, e.g. a smooth
+        start. With it, ``tool.speed`` is ignored.
+
+    Notes
+    -----
+    Friction history. Explicit: the stick trial cancels the slip of the step relative to the tool,
+    measured from ``start.x`` (:func:`predictor_corrector`, ``timing="start"``); nothing else is
+    needed. Implicit: the elastic–plastic tangential force of :func:`penalty_contact` needs
+    f_T,prev, read from ``start.contact_force`` projected on the tangent ``t = R₉₀ n`` of the
+    tool at ``start.t`` (:meth:`tangential_history`), with ``x_prev = start.x`` and
+    ``tool_prev = tool_at(start.t)``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from pfem_skfem.problem import State
+    >>> contact = ToolContact(Tool(rake_angle=0.0, radius=0.0, x_c=1.0, y_c=-0.5, speed=1000.0))
+    >>> s = State.initial(np.array([[0.99, 0.0], [0.5, 0.0]]), 0, 293.0)
+    >>> h = 2e-5                      # the rake face x = 1 − 1000 t is at x = 0.98 at t = h
+    >>> a = contact.correction(s.x, h, h, np.ones(2), s)
+    >>> (a * h**2).round(12).tolist()  # moves the first node onto the face, leaves the other
+    [[-0.01, 0.0], [0.0, 0.0]]
+    """
+
+    def __init__(self, tool: Tool, candidates=None, *, penalty_scale=1.0, mu=0.0,
+                 tangential_scale=1.0, travel=None):
+        if not isinstance(tool, Tool):
+            raise TypeError(f"tool must be a pfem_skfem.tool.Tool, got {type(tool).__name__}")
+        if not (np.isfinite(penalty_scale) and penalty_scale > 0):
+            raise ValueError(f"penalty_scale must be > 0, got {penalty_scale!r}")
+        if not (np.isfinite(mu) and mu >= 0):
+            raise ValueError(f"mu must be >= 0, got {mu!r}")
+        if not (np.isfinite(tangential_scale) and tangential_scale > 0):
+            raise ValueError(f"tangential_scale must be > 0, got {tangential_scale!r}")
+        if travel is not None and not callable(travel):
+            raise TypeError("travel must be a callable travel(t) -> mm, or None")
+        self.tool = tool
+        self.penalty_scale = float(penalty_scale)
+        self.mu = float(mu)
+        self.tangential_scale = float(tangential_scale)
+        self.travel = travel
+        self.candidates = None
+        self.set_candidates(candidates)
+        self.last = None
+
+    def set_candidates(self, candidates):
+        """Nodes to test from now on (index array, boolean mask or None = all); call per mesh."""
+        self.candidates = None if candidates is None else np.asarray(candidates)
+
+    def tool_at(self, t):
+        """The tool at time ``t`` (s)."""
+        if self.travel is None:
+            return self.tool.position(t)
+        return self.tool.moved(-float(self.travel(float(t))))
+
+    # ------------------------------------------------------------------ explicit
+    def correction(self, x_pred, dt, t_new, mass, start):
+        """Acceleration correction a_corr (n, 2) in mm/s², see ``ExplicitContact.correction``.
+
+        a_N = −g/dt² along the tool normal for every candidate with predicted gap g < 0 (tool at
+        ``t_new``); with μ > 0 the tangential correction of :func:`predictor_corrector`
+        (``timing="start"``), limited to μ a_N, stopping the slip relative to the tool when it can.
+        """
+        kw = {}
+        if self.mu > 0:
+            kw = dict(x_prev=start.x, tool_prev=self.tool_at(start.t))
+        res = predictor_corrector(x_pred, None, None, dt, self.tool_at(t_new), self.candidates,
+                                  mass, mu=self.mu, timing="start", **kw)
+        self.last = res
+        return res.a_corr
+
+    # ------------------------------------------------------------------ implicit
+    def tangential_history(self, start):
+        """Tangential contact force f_T (n,) in N of the start state, along t = R₉₀ n at start.t."""
+        n_nodes = len(start.x)
+        fT = np.zeros(n_nodes)
+        F = np.asarray(start.contact_force, dtype=float)
+        idx = _candidate_indices(self.candidates, n_nodes)
+        idx = idx[np.any(F[idx] != 0.0, axis=1)]
+        if idx.size:
+            _, _, n, _ = self.tool_at(start.t).closest(start.x[idx])
+            fT[idx] = np.einsum("ij,ij->i", F[idx], _rot90(n))
+        return fT
+
+    def penalty(self, x, dt, t_new, mass, start):
+        """(force on the workpiece (n, 2) N, sparse −∂force/∂x (2n × 2n) N/mm), interleaved DOFs.
+
+        :func:`penalty_contact` with κ = penalty_scale·m/dt² and the tool at ``t_new``; the friction
+        history comes from ``start`` only (see the class notes).
+        """
+        kw = {}
+        if self.mu > 0:
+            kw = dict(x_prev=start.x, tool_prev=self.tool_at(start.t),
+                      tangential_prev=self.tangential_history(start))
+        res = penalty_contact(x, mass, dt, self.tool_at(t_new), self.candidates,
+                              penalty_scale=self.penalty_scale, mu=self.mu,
+                              tangential_scale=self.tangential_scale, **kw)
+        self.last = res
+        return res.force, res.stiffness()
+
+    # ------------------------------------------------------------------ output
+    def forces(self, state):
+        """(F_c, F_f) in N per mm thickness on the tool from ``state.contact_force`` (:func:`tool_forces`)."""
+        return tool_forces(state.contact_force)
+
+    def gaps(self, x, t):
+        """Signed distance (mm) of the candidate nodes to the tool at time ``t``, and their indices."""
+        idx = _candidate_indices(self.candidates, len(x))
+        return self.tool_at(t).gap(np.asarray(x, dtype=float)[idx]), idx
