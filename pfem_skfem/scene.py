@@ -89,8 +89,11 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "flank_angle_deg": Key(float, 5.0, 0.0, 30.0, True, True, doc="flank angle from the horizontal"),
         "radius_mm": Key(float, 0.025, 0.0, None, doc="tip radius (0 = sharp)"),
         "friction": Key(float, 0.0, 0.0, None, doc="Coulomb coefficient μ (0 = frictionless)"),
-        "penalty_scale": Key(float, 1.0, 0.0, None, lo_open=True,
-                             doc="implicit penalty κ = scale·m_node/h² (Eq. 86)"),
+        # The paper's κ = m/h² (scale 1) is far softer than the material at implicit step sizes:
+        # a block pushed by the rake face carries only 37 % of the elastic force with it
+        # (tests/test_contact_integration.py); scale 1000 keeps penetrations below 1e-4 h_min.
+        "penalty_scale": Key(float, 1000.0, 0.0, None, lo_open=True,
+                             doc="implicit penalty κ = scale·m_node/h² (Eq. 86 has scale 1)"),
     },
     "cut": {
         "depth_mm": Key(float, 0.1, 0.0, None, lo_open=True, doc="depth of cut d"),

@@ -177,7 +177,13 @@ class CuttingRun:
                                rate_dependent=sc["physics"]["rate_dependent"],
                                dirichlet=dirichlet, thermal_dirichlet=thermal_fixed)
         self.boundary = boundary_nodes(self.segments, x.shape[0])
-        self.contact.candidates = np.flatnonzero(self.boundary)
+        # contact candidates: every particle near the tool, not only the boundary ones — on a mesh
+        # coarse against the tip radius the arc can poke between two boundary particles, and the
+        # interior particle behind them must then be pushed out too. "Near" covers the travel of
+        # the tool and of the chip until the next remesh.
+        margin = 2.0 * sc["remesh"]["every_mm"] + 3.0 * sc["mesh"]["h_min_mm"]
+        gap = self.tool0.position(self.state.t).gap(x)
+        self.contact.set_candidates(np.flatnonzero(gap < margin))
         timed = _TimedContact(self.contact, self.c.wall)
         if self.scheme == "explicit":
             est = explicit.stable_time_step(self.problem, x, cfl=sc["explicit"]["cfl"],
@@ -234,7 +240,8 @@ class CuttingRun:
             self.forces.flush()
             summary = self.summary(status)
             output.write_summary(self.out / "summary.json", summary)
-        self._frame()
+        if not self.frames.frames or self.frames.frames[-1].time < self.state.t:
+            self._frame()
         self._checkpoint()
         if self.scene.data["output"]["plots"]:
             self._plots()
@@ -418,18 +425,24 @@ class CuttingRun:
         return out
 
     def chip(self) -> dict:
-        """Chip indicators: particles above the original top surface and the chip thickness."""
+        """Chip indicators: particles lifted above the original top surface, and chip thickness.
+
+        A chip particle is one that started in the cut layer (y₀ > H − d) and now lies more than
+        d/4 above the original surface y = H (elastic bulging of the free surface is ~µm). The
+        thickness is measured normal to the rake face, as the largest distance from the tool of the
+        chip particles in the band H + d/2 < y < H + 3d/2 (where the chip has left the shear zone);
+        ``None`` while the chip has not grown that high.
+        """
+        d = self.scene.data["cut"]["depth_mm"]
         x = self.state.x
-        above = x[:, 1] > self.H + 1e-6
+        lifted = (self.x0[:, 1] > self.H - d) & (x[:, 1] > self.H + 0.25 * d)
+        band = lifted & (x[:, 1] > self.H + 0.5 * d) & (x[:, 1] < self.H + 1.5 * d)
         thickness = None
-        if above.any():
-            # chip thickness: extent of chip particles normal to the rake face (rake angle θ_r)
-            th = np.deg2rad(self.scene.data["tool"]["rake_angle_deg"])
-            nrm = np.array([np.cos(th), np.sin(th)])
-            proj = x[above] @ nrm
-            thickness = float(proj.max() - proj.min())
-        return {"particles_above_surface": int(above.sum()), "thickness_mm": thickness,
-                "max_height_mm": float(x[:, 1].max())}
+        if band.any():
+            gap = self.tool0.position(self.state.t).gap(x[band])
+            thickness = float(gap.max())
+        return {"particles_lifted": int(lifted.sum()), "thickness_mm": thickness,
+                "max_height_mm": float(x[:, 1].max()), "depth_of_cut_mm": d}
 
     def summary(self, status: str) -> dict:
         c = self.c

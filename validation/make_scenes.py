@@ -28,7 +28,7 @@ rake_angle_deg = 0.0              # rake angle from the vertical (deg), in (-45,
 flank_angle_deg = 5.0             # flank angle from the horizontal (deg), in (0, 30)
 radius_mm = 0.025                 # tip radius (mm), >= 0 (0 = sharp tool)
 friction = 0.0                    # Coulomb coefficient; the paper's cases are frictionless
-penalty_scale = 1.0               # implicit penalty kappa = scale * m_node / h^2 (Eq. 86), > 0
+penalty_scale = 1000.0            # implicit penalty kappa = scale * m_node / h^2, > 0 (Eq. 86: 1, too soft)
 
 [cut]
 depth_mm = 0.1                    # depth of cut (mm), < workpiece height
