@@ -46,7 +46,8 @@ import numpy as np
 import scipy.sparse.linalg as spla
 
 from . import kinematics
-from .material import return_mapping, mixed_cauchy
+from .material import MaterialState, return_mapping, mixed_cauchy
+from .return_mapping_numba import SIGMA_IRREDUCIBLE, SIGMA_NONE, ReturnMappingWorkspace
 from .problem import NumericalFailure, Problem, State
 from . import pressure as pressure_ops
 from . import thermal as thermal_ops
@@ -132,10 +133,19 @@ class ExplicitIntegrator:
     """Central-difference stepper on one mesh; everything mesh-dependent is built in ``__init__``.
 
     Use :func:`evolve` for the generator interface. After a remesh, build a new integrator.
+
+    ``fast=True`` (default) runs the step as a few compiled passes over preallocated work arrays
+    (:mod:`pfem_skfem.kinematics` fused kernels, :mod:`pfem_skfem.return_mapping_numba`);
+    ``fast=False`` runs the numpy reference path (the kinematics kernels, the vectorized
+    :func:`pfem_skfem.material.return_mapping`, the :mod:`pressure`/:mod:`thermal` operators).
+    Both compute the same step in the same order (``tests/test_explicit_fastpath.py``: equal to
+    round-off). ``parallel=True`` threads the element pass of the fast path (numba ``prange``;
+    the scatters to nodes stay serial and in element order, so results do not depend on it).
     """
 
     def __init__(self, problem: Problem, state: State, dt: float, *, contact: ExplicitContact | None = None,
-                 energy_tolerance: float = 0.05, lagged_pressure: bool = False):
+                 energy_tolerance: float = 0.05, lagged_pressure: bool = False, fast: bool = True,
+                 parallel: bool = False):
         if not dt > 0.0:
             raise ValueError(f"dt must be > 0, got {dt}")
         self.problem = problem
@@ -143,6 +153,8 @@ class ExplicitIntegrator:
         self.contact = contact
         self.energy_tolerance = energy_tolerance
         self.lagged_pressure = lagged_pressure
+        self.fast = bool(fast)
+        self.parallel = bool(parallel)
         t = problem.triangles
         self.nnodes = state.x.shape[0]
         self.dV0 = problem.reference_volumes(state)
@@ -164,6 +176,51 @@ class ExplicitIntegrator:
         self.w_int = 0.0
         self.w_ext = 0.0
         self._steps_on_mesh = 0
+        if self.fast:
+            self._allocate_fast(problem)
+
+    def _allocate_fast(self, problem: Problem):
+        """Work arrays of the fast path, once per mesh (the step allocates only its output state)."""
+        ne, nn = problem.nelem, self.nnodes
+        self._rm = ReturnMappingWorkspace(ne, problem.material, rate_dependent=problem.rate_dependent)
+        self._grads = np.empty((ne, 3, 2))
+        self._areas = np.empty(ne)
+        self._s_dev = np.empty((ne, 4))
+        self._vol_share = np.empty(ne)
+        self._no_p = np.zeros(ne)          # element pressure argument, unused (σ formed later)
+        self._f_vol = np.zeros(nn)
+        self._v_half = np.empty((nn, 2))
+        self._heat_load = np.empty(nn)
+        self._heat_cond = np.empty(nn)
+        self._dir_dofs = np.ascontiguousarray(self.dir_dofs, dtype=np.int64)
+        self._body_force = np.ascontiguousarray(problem.body_force, dtype=float)
+        # internal / external force of the last two steps (energy balance), swapped every step
+        self._f_int_bufs = (np.array(self._f_int_prev), np.empty((nn, 2)))
+        self._f_ext_bufs = (np.array(self._f_ext_prev), np.empty((nn, 2)))
+        self._f_int_prev, self._f_ext_prev = self._f_int_bufs[0], self._f_ext_bufs[0]
+        if self.heat is not None:
+            self._heat_fixed = np.ascontiguousarray(self.heat.fixed, dtype=np.int64)
+            self._heat_fixed_values = np.ascontiguousarray(self.heat.fixed_values, dtype=float)
+        self._kinematics_pass = (kinematics.explicit_kinematics_pass_parallel if self.parallel
+                                 else kinematics.explicit_kinematics_pass)
+        # prescribed velocities: constants filled once, callables evaluated into their slice
+        # (the values of Problem.dirichlet_velocity, without its per-call concatenation)
+        self._v_dir = np.zeros(self._dir_dofs.shape[0])
+        self._v_dir_callables = []
+        start = 0
+        for d in problem.dirichlet:
+            sl = slice(start, start + d.nodes.shape[0])
+            if callable(d.velocity):
+                self._v_dir_callables.append((sl, d))
+            else:
+                self._v_dir[sl] = d.velocity_at(0.0)
+            start = sl.stop
+
+    def _dirichlet_velocity(self, t: float) -> np.ndarray:
+        """Problem.dirichlet_velocity(t) into a reused array (fast path)."""
+        for sl, d in self._v_dir_callables:
+            self._v_dir[sl] = d.velocity_at(t)
+        return self._v_dir
 
     def kinetic_energy(self, v: np.ndarray) -> float:
         """½ Σ m v² over the free DOFs (mJ per mm thickness)."""
@@ -179,6 +236,10 @@ class ExplicitIntegrator:
 
     def step(self, s: State) -> State:
         """Advance one step; raises :class:`NumericalFailure` on NaN, inversion or energy blow-up."""
+        return self._step_fast(s) if self.fast else self._step_numpy(s)
+
+    def _step_numpy(self, s: State) -> State:
+        """The numpy reference step (module docstring, steps 1–7)."""
         p = self.problem
         h = self.dt
         t_new = s.t + h
@@ -252,6 +313,100 @@ class ExplicitIntegrator:
         self._check(s, new, f_int, f_ext, contact_work)
         return new
 
+    def _step_fast(self, s: State) -> State:
+        """The same step as :meth:`_step_numpy`, in compiled passes over preallocated arrays."""
+        p = self.problem
+        h = self.dt
+        t_new = s.t + h
+        t = p.triangles
+        ne, nn = p.nelem, self.nnodes
+        x_n = s.x
+        dirs = self._dir_dofs
+        # 1. predictor (Eq. 70) and v_n + h/2 a_n
+        x_new = np.empty((nn, 2))
+        v_half = self._v_half
+        kinematics.explicit_predictor(x_n, s.v, s.a, h, dirs, self._dirichlet_velocity(s.t + 0.5 * h),
+                                      x_new, v_half)
+        # 2. contact correction of the prediction (Sect. 6), as in the numpy path
+        if self.contact is not None:
+            a_corr = self.contact.correction(x_new, h, t_new, self.mass, s)
+            acf = a_corr.reshape(-1)
+            acf[self.dir_dofs] = 0.0
+            x_new = x_new + h * h * a_corr
+            contact_work = float(np.sum(self.mass[:, None] * h * a_corr * (v_half + 0.5 * h * a_corr)))
+            v_half = v_half + h * a_corr
+            contact_force = self.mass[:, None] * a_corr
+        else:
+            contact_force = np.zeros((nn, 2))
+            contact_work = 0.0
+        # 3. gradients, f and return mapping at θ_n; F_vol of J_{n+1} (mixed)
+        be, eps = np.empty((ne, 4)), np.empty(ne)
+        sigma, rate, heat = np.empty((ne, 4)), np.empty(ne), np.empty(ne)
+        ms, rm, mat = s.material, self._rm, p.material
+        inverted, bad_T = self._kinematics_pass(
+            x_n, x_new, t, s.T, ms.eps_p, ms.J, mat.T_room, mat.T_melt, self._grads, self._areas, rm.f4,
+            rm.det, rm.J, rm.theta, rm.eps0)
+        if inverted:
+            bad = np.flatnonzero(~(self._areas > 0.0))
+            raise NumericalFailure(f"inverted element(s) {bad[:5].tolist()}", step=s.step + 1, time=t_new,
+                                   last_good=s)
+        if bad_T:
+            raise ValueError("T must be finite and > 0 [K]")
+        failed = rm.run(ms.be_bar, ms.eps_p, h, SIGMA_NONE if p.mixed else SIGMA_IRREDUCIBLE, self._no_p,
+                        self.dV0, be, eps, self._s_dev, sigma, rate, heat, self._vol_share)
+        if failed:
+            raise RuntimeError(f"return_mapping: Δγ Newton did not converge for {failed} points "
+                               f"in {rm.max_iter} iterations")
+        J = rm.J.copy()
+        if p.mixed:
+            kinematics.scatter_thirds(self._vol_share, t, self._f_vol)
+        # 4. pressure of u_{n+1} (Eq. 74) before the acceleration, or the lagged one
+        if p.mixed:
+            p_new = s.p if self.lagged_pressure else self.pressure.lu.solve(self._f_vol)
+        else:
+            p_new = s.p
+        # 5.–6. stress, internal force, acceleration (Eq. 72), velocity (Eq. 73)
+        f_int = self._f_int_bufs[1] if self._f_int_prev is self._f_int_bufs[0] else self._f_int_bufs[0]
+        a_new, v_new = np.empty((nn, 2)), np.empty((nn, 2))
+        kinematics.explicit_node_pass(
+            self._grads, self._areas, t, self._s_dev, J, p_new, p.mixed, self.mass, self._body_force,
+            v_half, dirs, self._dirichlet_velocity(t_new), h, sigma, f_int,
+            a_new, v_new)
+        if p.mixed and self.lagged_pressure:
+            p_new = self.pressure.lu.solve(self._f_vol)
+        # 7. heat (Eq. 75)
+        if self.heat is not None:
+            heat_op = self.heat
+            if h > heat_op.stable_step:
+                heat_op.step(s.T, self._grads, self._areas, heat, h)       # raises the same error
+            T_new = np.empty(nn)
+            kinematics.explicit_heat_update(self._grads, self._areas, t, heat, p.material.conductivity,
+                                            s.T, h, heat_op.capacity, self._heat_fixed,
+                                            self._heat_fixed_values, self._heat_load, self._heat_cond,
+                                            T_new)
+        else:
+            T_new = s.T
+        # energy balance and NaN checks (_check), u_{n+1}
+        f_ext = self._f_ext_bufs[1] if self._f_ext_prev is self._f_ext_bufs[0] else self._f_ext_bufs[0]
+        np.multiply(self.mass[:, None], self._body_force[None, :], out=f_ext)
+        u_new = np.empty((nn, 2))
+        dw_int, dw_ext, ke, finite = kinematics.explicit_energy_pass(
+            x_new, x_n, s.u, f_int, self._f_int_prev, f_ext, self._f_ext_prev, dirs, self._mass_free,
+            v_new, p_new, u_new)
+        new = State(
+            t=t_new, step=s.step + 1, x=x_new, u=u_new, v=v_new, a=a_new, p=p_new,
+            T=T_new, material=MaterialState(be, eps, J), stress=sigma, eps_p_rate=rate,
+            heat_source=heat, contact_force=contact_force, dt=h,
+        )
+        if not finite:
+            raise NumericalFailure("non-finite displacement, velocity or pressure", step=new.step,
+                                   time=new.t, last_good=s)
+        self.w_int += dw_int
+        self.w_ext += dw_ext + contact_work
+        self._f_int_prev, self._f_ext_prev = f_int, f_ext
+        self._energy_check(s, new, ke)
+        return new
+
     def _check(self, old: State, new: State, f_int: np.ndarray, f_ext: np.ndarray,
                contact_work: float = 0.0):
         """NaN and energy-balance checks; the reaction of supports counts as external work."""
@@ -263,7 +418,10 @@ class ExplicitIntegrator:
         self.w_int += 0.5 * float(np.sum(du * (self._f_int_prev + f_int)))
         self.w_ext += 0.5 * float(np.sum(du * (self._f_ext_prev + f_ext_total))) + contact_work
         self._f_int_prev, self._f_ext_prev = f_int, f_ext_total
-        ke = self.kinetic_energy(new.v)
+        self._energy_check(old, new, self.kinetic_energy(new.v))
+
+    def _energy_check(self, old: State, new: State, ke: float):
+        """Belytschko's energy balance |ΔKE + W_int − W_ext| ≤ tol · max energy term."""
         imbalance = abs(ke - self._ke0 + self.w_int - self.w_ext)
         scale = max(ke, abs(self.w_int), abs(self.w_ext), self._ke0)
         self._steps_on_mesh += 1
@@ -280,15 +438,18 @@ class ExplicitIntegrator:
 
 def evolve(problem: Problem, state: State, dt: float, nsteps: int, *,
            contact: ExplicitContact | None = None, energy_tolerance: float = 0.05,
-           lagged_pressure: bool = False) -> Iterator[State]:
+           lagged_pressure: bool = False, fast: bool = True, parallel: bool = False) -> Iterator[State]:
     """Generator: yield the state after each of ``nsteps`` central-difference steps of size ``dt``.
+
+    ``fast`` and ``parallel`` select the compiled path (default) or the numpy reference
+    (:class:`ExplicitIntegrator`).
 
     >>> # for s in evolve(problem, state0, dt, 1000): ...
     """
     if nsteps < 0:
         raise ValueError(f"nsteps must be >= 0, got {nsteps}")
     stepper = ExplicitIntegrator(problem, state, dt, contact=contact, energy_tolerance=energy_tolerance,
-                                 lagged_pressure=lagged_pressure)
+                                 lagged_pressure=lagged_pressure, fast=fast, parallel=parallel)
     s = state
     for _ in range(nsteps):
         s = stepper.step(s)

@@ -1,0 +1,281 @@
+"""The compiled explicit step equals the numpy reference (issue 3, item 5 "hot path").
+
+1. :mod:`pfem_skfem.return_mapping_numba` equals :func:`pfem_skfem.material.return_mapping` on
+   random finite-strain increments (elastic and plastic points, rate dependent or not, hot and
+   molten points, mixed and irreducible stress).
+2. The fused kernels of :mod:`pfem_skfem.kinematics` equal the numpy path (kinematics kernels,
+   return mapping, mixed stress, internal force, F_vol, forward-Euler heat; the kinematics kernels
+   themselves are checked against the scikit-fem forms in tests/test_kinematics.py) on a distorted
+   mesh.
+3. ``fast=True`` and ``fast=False`` explicit runs of an elastoplastic compression agree after 200
+   steps.
+
+Tolerance. The fast path evaluates every transcendental with the reference's own numpy ufuncs on
+the same arguments and repeats its operation order, so in practice the results are bit-for-bit
+equal. What the tests demand is less: the Newton stops at |R| ≤ 1e-12 ‖s_tr‖, so an ulp-level
+difference of a ``pow``/``log`` (another numpy build, SIMD versus scalar loop) may move the stop by
+one iteration and Δγ by ≈ 1e-12 ‖s_tr‖/|R'|, i.e. stresses by ~1e-12 relative; RTOL = 1e-11 of the
+largest entry leaves a margin of ten. After 200 explicit steps such differences are amplified by
+the dynamics; 1e-10 relative is asked there.
+"""
+
+import numpy as np
+import pytest
+
+from pfem_skfem import explicit, kinematics, meshes
+from pfem_skfem.material import AISI_4340, MaterialState, mixed_cauchy, return_mapping
+from pfem_skfem.pressure import volumetric_load
+from pfem_skfem.problem import Dirichlet, Problem, State
+from pfem_skfem.return_mapping_numba import (SIGMA_NONE, ReturnMappingWorkspace,
+                                             return_mapping_fast)
+from pfem_skfem.thermal import ExplicitHeat
+
+RTOL = 1e-11
+
+
+def _close(a, b, rtol=RTOL):
+    scale = max(np.max(np.abs(b)), 1e-300)
+    assert np.max(np.abs(a - b)) <= rtol * scale, np.max(np.abs(a - b)) / scale
+
+
+def _random_points(n, seed):
+    """Pre-strained states, temperatures from room to above melt, increments from elastic to
+    strongly plastic (yield strain ≈ 4e-3), finite rotations."""
+    rng = np.random.default_rng(seed)
+    eps = rng.uniform(0.0, 1.0, n)
+    eps[: n // 5] = 0.0                                      # virgin points
+    ang = rng.uniform(-0.3, 0.3, n)
+    c, s = np.cos(ang), np.sin(ang)
+    amp = rng.uniform(0.0, 0.01, n)[:, None, None]
+    f = np.eye(2) + amp * rng.standard_normal((n, 2, 2))
+    f = np.einsum("nij,njk->nik", np.stack([np.stack([c, -s], 1), np.stack([s, c], 1)], 1), f)
+    # a previous elastic strain in b̄ᵉ (isochoric): b̄ᵉ = det(g)^(-2/3) g gᵀ
+    g = np.eye(2) + 0.003 * rng.standard_normal((n, 2, 2))
+    dg = np.linalg.det(g)
+    gg = np.einsum("nij,nkj->nik", g, g) * dg[:, None, None] ** (-2.0 / 3.0)
+    be = np.stack([gg[:, 0, 0], gg[:, 1, 1], gg[:, 0, 1], dg ** (-2.0 / 3.0)], axis=1)
+    state = MaterialState(be, eps, rng.uniform(0.98, 1.02, n))
+    T = rng.uniform(293.0, 1500.0, n)
+    T[:20] = AISI_4340.T_melt - rng.uniform(0.0, 1.0, 20)   # near melt: the floor is active
+    T[20:30] = AISI_4340.T_melt + 50.0                       # above melt (θ* clamped to 1)
+    T[30:40] = 250.0                                         # below room (θ* clamped to 0)
+    return f, state, T
+
+
+@pytest.mark.parametrize("rate_dependent", [True, False])
+@pytest.mark.parametrize("dt", [1e-9, 1e-6])
+@pytest.mark.parametrize("mixed", [False, True])
+def test_return_mapping_equals_numpy(rate_dependent, dt, mixed):
+    f, state, T = _random_points(3000, seed=int(rate_dependent) + 2 * int(mixed) + int(dt * 1e9))
+    ref = return_mapping(f, state, T, dt, AISI_4340, rate_dependent=rate_dependent)
+    p = np.random.default_rng(5).uniform(-500.0, 300.0, len(state)) if mixed else None
+    fast = return_mapping_fast(f, state, T, dt, AISI_4340, rate_dependent=rate_dependent, pressure=p)
+    assert 0.2 < ref.plastic.mean() < 0.95                    # both kinds of points are exercised
+    np.testing.assert_array_equal(fast.plastic, ref.plastic)
+    _close(fast.state.be_bar, ref.state.be_bar)
+    _close(fast.state.eps_p, ref.state.eps_p)
+    _close(fast.state.J, ref.state.J)
+    _close(fast.dev_kirchhoff, ref.dev_kirchhoff)
+    _close(fast.cauchy, mixed_cauchy(ref, p) if mixed else ref.cauchy)
+    _close(fast.eps_p_rate, ref.eps_p_rate)
+    _close(fast.heat_source, ref.heat_source)
+
+
+def test_return_mapping_reports_failures_like_numpy():
+    f, state, T = _random_points(200, seed=3)
+    with pytest.raises(RuntimeError, match="did not converge"):
+        return_mapping(f, state, T, 1e-9, AISI_4340, max_iter=2)
+    with pytest.raises(RuntimeError, match="did not converge"):
+        return_mapping_fast(f, state, T, 1e-9, AISI_4340, max_iter=2)
+    f_bad = f.copy()
+    f_bad[7] = [[1.0, 0.0], [0.0, -1.0]]
+    with pytest.raises(ValueError, match="det"):
+        return_mapping_fast(f_bad, state, T, 1e-9, AISI_4340)
+    with pytest.raises(ValueError, match="T must be"):
+        return_mapping_fast(f, state, np.full(200, -1.0), 1e-9, AISI_4340)
+
+
+def test_first_yield_stall_is_reported_by_both():
+    """A virgin point yielding by 0.25 MPa at an explicit step: the root lies at ēᵖ ≈ 4e-13 <
+    EPS_P_TINY, where the Newton slope is capped, and the reference's safeguarded Newton creeps
+    (the bracket shrinks ~5 % per iteration). Both implementations report it, identically."""
+    f = np.array([[[1.000003402001514, -1.509044017211636e-05],
+                   [3.278675116100138e-05, 0.9999878288348256]]])
+    state = MaterialState([[1.0041015811147294, 0.9942856230679646, 0.002969532356284902,
+                            1.0016477625752183]], [0.0], [0.9975334372215013])
+    args = (f, state, 293.0175461571261, 1.1826706268997233e-09, AISI_4340)
+    for fn in (return_mapping, return_mapping_fast):
+        with pytest.raises(RuntimeError, match="did not converge for 1 points"):
+            fn(*args)
+    ref = return_mapping(*args, max_iter=1000)
+    fast = return_mapping_fast(*args, max_iter=1000)
+    _close(fast.cauchy, ref.cauchy)
+
+
+# ------------------------------------------------------------------------- fused step kernels
+@pytest.fixture(scope="module")
+def distorted_step():
+    """A distorted mesh, a finite non-affine step x_n → x_{n+1}, pre-strained hot states."""
+    X, t = meshes.rectangle(2.0, 1.0, 10, 6, diagonal="alternate")
+    X = meshes.distort(X, 0.06, seed=11)
+    x_n = X + np.column_stack([0.05 * X[:, 1] ** 2, -0.03 * X[:, 0] * X[:, 1]])
+    x_new = x_n + np.column_stack([0.004 * np.sin(2.0 * x_n[:, 1]), -0.006 * x_n[:, 0] * x_n[:, 1]])
+    ne, nn = t.shape[0], X.shape[0]
+    rng = np.random.default_rng(2)
+    _, state, _ = _random_points(ne, seed=9)
+    T_nodal = rng.uniform(293.0, 1200.0, nn)
+    return X, x_n, x_new, t, state, T_nodal
+
+
+def _numpy_reference(x_n, x_new, t, state, T_nodal, dt, material, rate_dependent=True):
+    grads_n, _ = kinematics.element_gradients(x_n, t)
+    f = kinematics.relative_deformation_gradient(grads_n, x_new, t)
+    grads, areas = kinematics.element_gradients(x_new, t)
+    rm = return_mapping(f, state, T_nodal[t].mean(axis=1), dt, material, rate_dependent=rate_dependent)
+    return grads, areas, rm
+
+
+def _fast_element_pass(x_n, x_new, t, state, T_nodal, dt, material, dV0, parallel=False,
+                       rate_dependent=True):
+    ne, nn = t.shape[0], x_n.shape[0]
+    ws = ReturnMappingWorkspace(ne, material, rate_dependent=rate_dependent)
+    grads, areas = np.empty((ne, 3, 2)), np.empty(ne)
+    kin = kinematics.explicit_kinematics_pass_parallel if parallel else kinematics.explicit_kinematics_pass
+    assert kin(x_n, x_new, t, T_nodal, state.eps_p, state.J, material.T_room, material.T_melt, grads,
+               areas, ws.f4, ws.det, ws.J, ws.theta, ws.eps0) == (0, 0)
+    out = {k: np.empty((ne, 4)) for k in ("be", "s", "sigma")}
+    out.update({k: np.empty(ne) for k in ("eps", "rate", "heat", "share")})
+    failed = ws.run(state.be_bar, state.eps_p, dt, SIGMA_NONE, np.zeros(ne), dV0, out["be"], out["eps"],
+                    out["s"], out["sigma"], out["rate"], out["heat"], out["share"])
+    assert failed == 0
+    f_vol = np.empty(nn)
+    kinematics.scatter_thirds(out["share"], t, f_vol)
+    return grads, areas, ws, out, f_vol
+
+
+@pytest.mark.parametrize("parallel", [False, True])
+def test_fused_step_kernels_equal_numpy_path(distorted_step, parallel):
+    X, x_n, x_new, t, state, T_nodal = distorted_step
+    mat = AISI_4340
+    dt = 2e-9
+    nn = X.shape[0]
+    grads, areas, rm = _numpy_reference(x_n, x_new, t, state, T_nodal, dt, mat)
+    assert 0.1 < rm.plastic.mean() < 0.95
+    dV0 = kinematics.element_gradients(X, t)[1] / state.J
+    g, a, ws, out, f_vol = _fast_element_pass(x_n, x_new, t, state, T_nodal, dt, mat, dV0, parallel)
+    _close(g, grads)
+    _close(a, areas)
+    np.testing.assert_array_equal(ws.plastic, rm.plastic)
+    _close(ws.J, rm.state.J)
+    _close(out["be"], rm.state.be_bar)
+    _close(out["eps"], rm.state.eps_p)
+    _close(out["s"], rm.dev_kirchhoff)
+    _close(out["rate"], rm.eps_p_rate)
+    _close(out["heat"], rm.heat_source)
+    _close(f_vol, volumetric_load(dV0, t, rm.state.J, nn))
+    # node pass: mixed stress with a nodal pressure, internal force, acceleration, velocity
+    rng = np.random.default_rng(4)
+    p_nodal = rng.uniform(-400.0, 400.0, nn)
+    mass = kinematics.nodal_scalar_load(dV0, t, np.full(t.shape[0], mat.density), nn)
+    body = np.array([0.0, -9810.0])
+    v_half = rng.normal(size=(nn, 2))
+    dirs = np.array([0, 3, 10, 11], dtype=np.int64)
+    v_dir = np.array([1.0, -2.0, 0.0, 0.5])
+    sigma, f_int = np.empty((t.shape[0], 4)), np.empty((nn, 2))
+    a_new, v_new = np.empty((nn, 2)), np.empty((nn, 2))
+    kinematics.explicit_node_pass(g, a, t, out["s"], ws.J, p_nodal, True, mass, body, v_half, dirs, v_dir,
+                                  dt, sigma, f_int, a_new, v_new)
+    sigma_ref = mixed_cauchy(rm, p_nodal[t].mean(axis=1))
+    f_ref = kinematics.internal_force(grads, areas, t, sigma_ref, nn)
+    a_ref = (mass[:, None] * body[None, :] - f_ref) / mass[:, None]
+    a_ref.reshape(-1)[dirs] = 0.0
+    v_ref = v_half + 0.5 * dt * a_ref
+    v_ref.reshape(-1)[dirs] = v_dir
+    _close(sigma, sigma_ref)
+    _close(f_int, f_ref)
+    _close(a_new, a_ref)
+    _close(v_new, v_ref)
+    # forward-Euler heat on x_{n+1} with the plastic heat of the step
+    prob = Problem(t, mat, thermal=True)
+    s_new = State.initial(x_new, t.shape[0], 293.0)
+    heat = ExplicitHeat(prob, s_new, dV0)
+    T_ref = heat.step(T_nodal, grads, areas, rm.heat_source, dt)
+    T_new = np.empty(nn)
+    kinematics.explicit_heat_update(g, a, t, out["heat"], mat.conductivity, T_nodal, dt, heat.capacity,
+                                    np.zeros(0, dtype=np.int64), np.zeros(0), np.empty(nn), np.empty(nn),
+                                    T_new)
+    _close(T_new, T_ref)
+
+
+def test_fused_kinematics_pass_reports_inversion(distorted_step):
+    X, x_n, x_new, t, state, T_nodal = distorted_step
+    ws = ReturnMappingWorkspace(t.shape[0], AISI_4340)
+    areas = np.empty(t.shape[0])
+    args = (state.eps_p, state.J, 293.0, 1648.0, np.empty((t.shape[0], 3, 2)), areas, ws.f4, ws.det,
+            ws.J, ws.theta, ws.eps0)
+    flipped = x_new.copy()
+    flipped[:, 1] *= -1.0                                     # every element clockwise
+    assert kinematics.explicit_kinematics_pass(x_n, flipped, t, T_nodal, *args) == (t.shape[0], 0)
+    assert kinematics.explicit_kinematics_pass(x_n, x_new, t, -T_nodal, *args) == (0, t.shape[0])
+
+
+# ------------------------------------------------------------------------------ explicit runs
+def _compression(formulation="mixed", thermal=False, nx=6):
+    """tests/test_integrators.py::_compression at 10 m/s with a short ramp (yields within 200 steps),
+    optionally irreducible and with heat."""
+    points, tri = meshes.rectangle(1.0, 1.0, nx, nx, diagonal="crossed")
+    bottom = meshes.edge_nodes(points, "bottom")
+    top = meshes.edge_nodes(points, "top")
+    left = meshes.edge_nodes(points, "left")
+    V, ramp = 1.0e4, 2e-7
+
+    def v_top(t):
+        r = np.clip(t / ramp, 0.0, 1.0)
+        return -V * r ** 2 * (3 - 2 * r)
+
+    bcs = (Dirichlet(bottom, 1, 0.0), Dirichlet(left, 0, 0.0), Dirichlet(top, 1, v_top))
+    prob = Problem(tri, AISI_4340, formulation=formulation, thermal=thermal, rate_dependent=True,
+                   dirichlet=bcs)
+    return points, tri, prob
+
+
+@pytest.mark.parametrize("formulation, thermal, lagged",
+                         [("mixed", False, False), ("irreducible", True, False), ("mixed", True, True)])
+def test_fast_and_numpy_runs_agree(formulation, thermal, lagged):
+    points, tri, prob = _compression(formulation, thermal)
+    s0 = State.initial(points, tri.shape[0], 293.0)
+    # pre-strained: from ēᵖ = 0 the reference Newton can stall at first yield (see
+    # test_first_yield_stall_is_reported_by_both), which both paths would report
+    s0.material.eps_p[:] = 2e-3
+    h = explicit.stable_time_step(prob, points).used
+    if lagged:
+        h *= 0.5
+    kw = dict(lagged_pressure=lagged, energy_tolerance=1.0 if lagged else 0.05)
+    fast_stepper = explicit.ExplicitIntegrator(prob, s0, h, fast=True, **kw)
+    ref_stepper = explicit.ExplicitIntegrator(prob, s0, h, fast=False, **kw)
+    a = b = s0
+    for _ in range(200):
+        a = fast_stepper.step(a)
+        b = ref_stepper.step(b)
+    assert np.mean(b.eps_p_rate > 0.0) > 0.5 and b.material.eps_p.max() > 1e-3
+    for name in ("x", "u", "v", "p", "T", "stress", "eps_p_rate", "heat_source"):
+        _close(getattr(a, name), getattr(b, name), 1e-10)
+    for name in ("be_bar", "eps_p", "J"):
+        _close(getattr(a.material, name), getattr(b.material, name), 1e-10)
+    # accelerations are differences of nearly equal internal forces: compare on the force scale
+    scale = np.max(np.abs(ref_stepper._f_int_prev) / fast_stepper.mass[:, None])
+    assert np.max(np.abs(a.a - b.a)) <= 1e-10 * scale
+    assert fast_stepper.w_int == pytest.approx(ref_stepper.w_int, rel=1e-10)
+    assert fast_stepper.w_ext == pytest.approx(ref_stepper.w_ext, rel=1e-10)
+
+
+def test_parallel_run_equals_serial():
+    points, tri, prob = _compression("mixed", True)
+    s0 = State.initial(points, tri.shape[0], 293.0)
+    s0.material.eps_p[:] = 2e-3
+    h = explicit.stable_time_step(prob, points).used
+    *_, a = explicit.evolve(prob, s0, h, 150)
+    *_, b = explicit.evolve(prob, s0, h, 150, parallel=True)
+    assert np.any(a.eps_p_rate > 0.0)
+    np.testing.assert_array_equal(a.x, b.x)
+    np.testing.assert_array_equal(a.stress, b.stress)
