@@ -34,6 +34,7 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
+from . import assembly as fast
 from . import forms, kinematics
 from .material import mixed_cauchy, return_mapping, spatial_tangent
 from .pressure import _mesh, volumetric_load
@@ -106,16 +107,38 @@ class _Evaluation:
     contact_force: np.ndarray
     contact_stiffness: object
     p_elem: np.ndarray
+    grads: np.ndarray
+    areas: np.ndarray
 
 
 class ImplicitIntegrator:
-    """Trapezoidal Newton stepper on one mesh (build a new one after each remesh)."""
+    """Trapezoidal Newton stepper on one mesh (build a new one after each remesh).
+
+    Parameters
+    ----------
+    assembly
+        ``"numba"`` (default): the Newton matrix is filled by the compiled kernels of
+        :mod:`pfem_skfem.assembly` into a sparsity pattern computed once per mesh;
+        ``"forms"``: assembled from the scikit-fem forms (the definition) at every iteration.
+        Both give the same matrix to round-off (``tests/test_assembly.py``).
+    solver
+        Linear solver of :func:`pfem_skfem.assembly.solve`: ``"splu"`` (default: SuperLU on a
+        fill-reducing order computed once per mesh) or ``"spsolve"`` (scipy's default SuperLU
+        call, COLAMD with partial pivoting).
+    """
 
     def __init__(self, problem: Problem, state: State, *, contact: ImplicitContact | None = None,
-                 options: NewtonOptions = NewtonOptions(), thermal_tol: float = 1e-4):
+                 options: NewtonOptions = NewtonOptions(), thermal_tol: float = 1e-4,
+                 assembly: str = "numba", solver: str = "splu"):
+        if assembly not in ("numba", "forms"):
+            raise ValueError(f"assembly must be 'numba' or 'forms', got {assembly!r}")
+        if solver not in fast.SOLVERS:
+            raise ValueError(f"solver must be one of {fast.SOLVERS}, got {solver!r}")
         self.problem = problem
         self.contact = contact
         self.options = options
+        self.assembly = assembly
+        self.solver = solver
         t = problem.triangles
         self.t = t
         self.nn = state.x.shape[0]
@@ -141,7 +164,22 @@ class ImplicitIntegrator:
         self.dir_dofs = dir_dofs
         self.free = np.concatenate([free_u, np.ones(self.np_, dtype=bool)])
         self.free_idx = np.flatnonzero(self.free)
-        self.heat = ImplicitHeat(problem, state, self.dV0, tol=thermal_tol) if problem.thermal else None
+        self.free_u_idx = np.flatnonzero(free_u)
+        self.f_body = np.repeat(self.mass_node, 2) * np.tile(problem.body_force, self.nn)
+        # matrix order of the free DOFs (fill-reducing, fixed per mesh) and the fixed pattern
+        edofs = fast.element_dofs(t, self.nn, problem.mixed)
+        ndofs = nu + self.np_
+        pattern = fast.FixedPattern(edofs, self.free_idx, ndofs)
+        if solver == "splu":
+            pattern = fast.FixedPattern(edofs, self.free_idx[fast.fill_reducing_order(pattern)], ndofs)
+        self.pattern = pattern
+        self.order = pattern.order
+        # constant parts of the matrix: the mass (times 4/h²) and M_p + M_stab
+        self._mass_data = pattern.scatter_matrix(self.M)
+        self._pp_data = (pattern.scatter_matrix(sp.block_diag([sp.csr_matrix((nu, nu)), self.Mpp]))
+                         if problem.mixed else np.zeros(pattern.nnz))
+        self.heat = (ImplicitHeat(problem, state, self.dV0, tol=thermal_tol, assembly=assembly, solver=solver)
+                     if problem.thermal else None)
 
     # ------------------------------------------------------------------ residual and tangent
     def _evaluate(self, s: State, x: np.ndarray, p: np.ndarray, h: float, t_new: float, F_n_inv) -> _Evaluation:
@@ -165,14 +203,14 @@ class ImplicitIntegrator:
         du = (x - s.x).reshape(-1)
         a_new = 4.0 / h**2 * du - 4.0 / h * s.v.reshape(-1) - s.a.reshape(-1)
         Ma = self.M @ a_new
-        f_ext = np.repeat(self.mass_node, 2) * np.tile(prob.body_force, self.nn)
+        f_ext = self.f_body
         contact_force = np.zeros(self.nu)
         Kc = None
         if self.contact is not None:
             cf, Kc = self.contact.penalty(x, h, t_new, self.mass_node, s)
             contact_force = cf.reshape(-1)
         R_u = Ma + P_u - f_ext - contact_force
-        fu = ~np.isin(np.arange(self.nu), self.dir_dofs)
+        fu = self.free_u_idx
         norms = {"R_u": np.linalg.norm(R_u[fu]),
                  "scale_u": max(np.linalg.norm(Ma[fu]), np.linalg.norm(P_u[fu]),
                                 np.linalg.norm((f_ext + contact_force)[fu]))}
@@ -188,13 +226,30 @@ class ImplicitIntegrator:
             R = R_u
         if not np.all(np.isfinite(R)):
             raise _NotConverged("non-finite residual", [])
-        return _Evaluation(R, norms, rm, sigma, F, J_new, a_new, contact_force, Kc, p_elem)
+        return _Evaluation(R, norms, rm, sigma, F, J_new, a_new, contact_force, Kc, p_elem, grads, areas)
 
     def _tangent(self, ev: _Evaluation, h: float) -> sp.csc_matrix:
+        """Newton matrix of Eq. 36/60 on the free DOFs, rows and columns in ``self.order``."""
         prob = self.problem
-        b = self.bases
         form = "mixed" if prob.mixed else "irreducible"
         c = spatial_tangent(ev.rm, prob.material, formulation=form, pressure=ev.p_elem)
+        if self.assembly == "forms":
+            return self._tangent_forms(ev, c, h)
+        pat = self.pattern
+        data = (4.0 / h**2) * self._mass_data + self._pp_data
+        J = ev.J_new if prob.mixed else np.ones(prob.nelem)
+        fast.fill_mechanical(data, pat.scatter, ev.grads, ev.areas, np.ascontiguousarray(c),
+                             np.ascontiguousarray(ev.sigma), J, prob.mixed)
+        if ev.contact_stiffness is not None and not pat.add_matrix(data, ev.contact_stiffness):
+            Kc = sp.csr_matrix(ev.contact_stiffness)
+            Kc = sp.block_diag([Kc, sp.csr_matrix((self.np_, self.np_))]).tocsr() if self.np_ else Kc
+            return (pat.matrix(data) + Kc[self.order][:, self.order]).tocsc()
+        return pat.matrix(data)
+
+    def _tangent_forms(self, ev: _Evaluation, c, h: float) -> sp.csc_matrix:
+        """The same matrix from the scikit-fem forms (the definition; slow)."""
+        prob = self.problem
+        b = self.bases
         Kuu = (4.0 / h**2) * self.M + forms.tangent_stiffness(b, c, ev.sigma, F=ev.F)
         if ev.contact_stiffness is not None:
             Kuu = Kuu + ev.contact_stiffness
@@ -204,7 +259,7 @@ class ImplicitIntegrator:
             A = sp.bmat([[Kuu, Kup], [-Kpu, self.Mpp]], format="csr")
         else:
             A = Kuu.tocsr()
-        return A[self.free_idx][:, self.free_idx].tocsc()
+        return A[self.order][:, self.order].tocsc()
 
     # ------------------------------------------------------------------ one step
     def _try_step(self, s: State, h: float) -> State:
@@ -228,15 +283,15 @@ class ImplicitIntegrator:
         ev = self._evaluate(s, x, p, h, t_new, F_n_inv)
         for it in range(1, opt.max_iterations + 1):
             A = self._tangent(ev, h)
-            rhs = -ev.R[self.free_idx]
+            rhs = -ev.R[self.order]
             try:
-                d = spla.spsolve(A, rhs)
+                d = self._solve(A, rhs)
             except RuntimeError as err:  # singular matrix
                 raise _NotConverged(f"linear solve failed: {err}", history)
             if not np.all(np.isfinite(d)):
                 raise _NotConverged("non-finite Newton correction", history)
             delta = np.zeros(self.nu + self.np_)
-            delta[self.free_idx] = d
+            delta[self.order] = d
             gamma, ev_new = self._line_search(s, x, p, delta, ev, h, t_new, F_n_inv)
             x = x + gamma * delta[: self.nu].reshape(-1, 2)
             if self.np_:
@@ -260,6 +315,9 @@ class ImplicitIntegrator:
             if ok_u and ok_p:
                 return self._finish(s, x, p, ev, h, t_new, it)
         raise _NotConverged(f"no convergence in {opt.max_iterations} iterations", history)
+
+    def _solve(self, A, rhs):
+        return fast.solve(A, rhs, self.solver)
 
     def _line_search(self, s, x, p, delta, ev0, h, t_new, F_n_inv):
         """Matthies–Strang line search on s(γ) = Δ·R(γ); returns (γ, evaluation at γ)."""
@@ -359,8 +417,8 @@ class ImplicitIntegrator:
 
 
 def evolve(problem: Problem, state: State, dt: float, nsteps: int, *,
-           contact: ImplicitContact | None = None, options: NewtonOptions = NewtonOptions()
-           ) -> Iterator[State]:
+           contact: ImplicitContact | None = None, options: NewtonOptions = NewtonOptions(),
+           assembly: str = "numba", solver: str = "splu") -> Iterator[State]:
     """Generator: yield every accepted state of ``nsteps`` trapezoidal steps of size ``dt``.
 
     A cut step yields its sub-steps (their ``dt`` attribute says how long each was).
@@ -369,7 +427,8 @@ def evolve(problem: Problem, state: State, dt: float, nsteps: int, *,
         raise ValueError(f"dt must be > 0, got {dt}")
     if nsteps < 0:
         raise ValueError(f"nsteps must be >= 0, got {nsteps}")
-    stepper = ImplicitIntegrator(problem, state, contact=contact, options=options)
+    stepper = ImplicitIntegrator(problem, state, contact=contact, options=options,
+                                 assembly=assembly, solver=solver)
     s = state
     for _ in range(nsteps):
         for s in stepper.advance(s, dt):

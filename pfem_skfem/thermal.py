@@ -21,6 +21,7 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 from skfem import asm
 
+from . import assembly as fast
 from . import forms, kinematics
 from .pressure import _mesh
 
@@ -76,9 +77,19 @@ class ImplicitHeat:
         TOL_θ of Eqs. 67–68 (paper 1e-4).
     max_iterations
         Newton iterations before :class:`RuntimeError` (the implicit driver cuts the step).
+    assembly
+        ``"numba"`` (default): K_θθ − K_plast filled by :func:`pfem_skfem.assembly.fill_thermal`
+        into a pattern fixed per mesh, loads by the kernels of :mod:`pfem_skfem.kinematics`;
+        ``"forms"``: scikit-fem bases on x_{n+1} and the forms at every step (the definition).
+    solver
+        Linear solver of :func:`pfem_skfem.assembly.solve` (numba path; the forms path keeps
+        ``spsolve``).
     """
 
-    def __init__(self, problem, state, dV0: np.ndarray, tol: float = 1e-4, max_iterations: int = 20):
+    def __init__(self, problem, state, dV0: np.ndarray, tol: float = 1e-4, max_iterations: int = 20,
+                 assembly: str = "numba", solver: str = "splu"):
+        if assembly not in ("numba", "forms"):
+            raise ValueError(f"assembly must be 'numba' or 'forms', got {assembly!r}")
         self.problem = problem
         self.t = problem.triangles
         self.nnodes = state.x.shape[0]
@@ -87,6 +98,15 @@ class ImplicitHeat:
         self.free = np.setdiff1d(np.arange(self.nnodes), self.fixed)
         self.tol = tol
         self.max_iterations = max_iterations
+        self.assembly = assembly
+        self.solver = solver
+        if assembly == "numba":
+            pattern = fast.FixedPattern(self.t, self.free, self.nnodes)
+            if solver == "splu":
+                pattern = fast.FixedPattern(self.t, self.free[fast.fill_reducing_order(pattern)],
+                                            self.nnodes)
+            self.pattern = pattern
+            self._capacity_data = pattern.scatter_matrix(sp.diags(self.capacity))
 
     def solve(self, T_n: np.ndarray, x_new: np.ndarray, dt: float, heat_source_of) -> tuple[np.ndarray, int]:
         """Return (θ_{n+1}, Newton iterations).
@@ -95,6 +115,8 @@ class ImplicitHeat:
         derivative (MPa/(s·K)) per element for centroid temperatures ``T_elem`` (the mechanical
         increment of the step held fixed).
         """
+        if self.assembly == "numba":
+            return self._solve_numba(T_n, x_new, dt, heat_source_of)
         mat = self.problem.material
         bases = forms.build_bases(_mesh(x_new, self.t))
         K = forms.conductivity(bases, mat.conductivity)
@@ -122,6 +144,38 @@ class ImplicitHeat:
             scale_R = max(np.linalg.norm(inertia[free]), np.linalg.norm(KT[free]),
                           np.linalg.norm(f[free]),
                           1e-10 * np.linalg.norm(self.capacity[free] * T_n[free] / dt))
+            if np.linalg.norm(dT) <= self.tol * scale_T and np.linalg.norm(R_new) <= self.tol * scale_R:
+                return T, it
+        raise RuntimeError(f"thermal Newton did not converge in {self.max_iterations} iterations "
+                           f"(last |ΔT| = {np.linalg.norm(dT):.3e} K)")
+
+    def _solve_numba(self, T_n, x_new, dt, heat_source_of):
+        """:meth:`solve` with the compiled kernels: the same residual, matrix and tests."""
+        k = self.problem.material.conductivity
+        t, nn, pat = self.t, self.nnodes, self.pattern
+        grads, areas = kinematics.element_gradients(x_new, t)
+        T = T_n.copy()
+        T[self.fixed] = self.fixed_values
+        free, order = self.free, pat.order
+        cap = self.capacity
+        scale_T = max(np.linalg.norm(T_n), 1e-30)
+        r, drdT = heat_source_of(T[t].mean(axis=1))
+        for it in range(1, self.max_iterations + 1):
+            f = kinematics.nodal_scalar_load(areas, t, r, nn)
+            KT = kinematics.conduction_product(grads, areas, t, k, T)
+            inertia = cap * (T - T_n) / dt
+            R = inertia + KT - f
+            data = self._capacity_data / dt
+            fast.fill_thermal(data, pat.scatter, grads, areas, k, np.ascontiguousarray(drdT, dtype=float))
+            dT = fast.solve(pat.matrix(data), -R[order], self.solver)
+            T[order] += dT
+            # Eqs. 67–68
+            r, drdT = heat_source_of(T[t].mean(axis=1))
+            R_new = (cap * (T - T_n) / dt + kinematics.conduction_product(grads, areas, t, k, T)
+                     - kinematics.nodal_scalar_load(areas, t, r, nn))[free]
+            scale_R = max(np.linalg.norm(inertia[free]), np.linalg.norm(KT[free]),
+                          np.linalg.norm(f[free]),
+                          1e-10 * np.linalg.norm(cap[free] * T_n[free] / dt))
             if np.linalg.norm(dT) <= self.tol * scale_T and np.linalg.norm(R_new) <= self.tol * scale_R:
                 return T, it
         raise RuntimeError(f"thermal Newton did not converge in {self.max_iterations} iterations "

@@ -1,0 +1,187 @@
+"""The compiled fixed-pattern assembly of the implicit Newton matrices equals the scikit-fem forms.
+
+Each comparison is on a distorted mesh under a finite, non-affine deformation, with random
+nonsymmetric moduli and random stresses, to round-off (RTOL of the largest entry).
+"""
+
+import numpy as np
+import pytest
+import scipy.sparse as sp
+from skfem import MeshTri, asm
+
+from pfem_skfem import assembly, forms, implicit, kinematics, meshes
+from pfem_skfem.material import AISI_4340
+from pfem_skfem.problem import Dirichlet, Problem, State, ThermalDirichlet
+from pfem_skfem.thermal import ImplicitHeat
+
+RTOL = 1e-12
+
+
+@pytest.fixture(scope="module")
+def distorted():
+    p, t = meshes.rectangle(2.0, 1.0, 8, 5, diagonal="alternate")
+    X = meshes.distort(p, 0.06, seed=3)
+    x = X + np.column_stack([0.1 * X[:, 1] ** 2 + 0.05 * X[:, 0], -0.08 * X[:, 0] * X[:, 1]])
+    rng = np.random.default_rng(11)
+    ne = t.shape[0]
+    c = rng.normal(scale=1e5, size=(ne, 3, 3))            # nonsymmetric
+    sigma = rng.normal(scale=500.0, size=(ne, 4))
+    J = rng.uniform(0.9, 1.1, size=ne)
+    return X, x, t, c, sigma, J
+
+
+def _close(a, b):
+    a, b = np.asarray(sp.csr_matrix(a).todense()), np.asarray(sp.csr_matrix(b).todense())
+    assert np.max(np.abs(a - b)) <= RTOL * np.max(np.abs(b))
+
+
+def _mesh(x, t):
+    return MeshTri(x.T.copy(), t.T.copy(), sort_t=False)
+
+
+def _fast(x, t, c, sigma, J, mixed, free=None):
+    nn = x.shape[0]
+    ndofs = (3 if mixed else 2) * nn
+    order = np.arange(ndofs) if free is None else free
+    pat = assembly.FixedPattern(assembly.element_dofs(t, nn, mixed), order, ndofs)
+    data = np.zeros(pat.nnz)
+    grads, areas = kinematics.element_gradients(x, t)
+    assembly.fill_mechanical(data, pat.scatter, grads, areas, c, sigma, J, mixed)
+    return pat, pat.matrix(data)
+
+
+def test_tangent_stiffness_equals_form(distorted):
+    X, x, t, c, sigma, J = distorted
+    bases = forms.build_bases(_mesh(X, t))
+    F = kinematics.relative_deformation_gradient(kinematics.element_gradients(X, t)[0], x, t)
+    _, K = _fast(x, t, c, sigma, J, mixed=False)
+    _close(K, forms.tangent_stiffness(bases, c, sigma, F=F))
+    assert abs(K - K.T).max() > 1e-3 * abs(K).max()   # c nonsymmetric: so is K
+
+
+def test_mixed_blocks_equal_forms(distorted):
+    X, x, t, c, sigma, J = distorted
+    nu = 2 * x.shape[0]
+    bases = forms.build_bases(_mesh(X, t))
+    F = kinematics.relative_deformation_gradient(kinematics.element_gradients(X, t)[0], x, t)
+    _, A = _fast(x, t, c, sigma, J, mixed=True)
+    A = A.tocsr()
+    _close(A[:nu, :nu], forms.tangent_stiffness(bases, c, sigma, F=F))
+    _close(A[:nu, nu:], forms.up_coupling(bases, F=F))
+    _close(-A[nu:, :nu], forms.pu_coupling(bases, J, F=F))
+    assert abs(A[nu:, nu:]).max() == 0.0
+
+
+def test_free_dofs_and_order(distorted):
+    """Eliminated DOFs are dropped and the matrix follows ``order`` (any permutation)."""
+    X, x, t, c, sigma, J = distorted
+    ndofs = 3 * x.shape[0]
+    rng = np.random.default_rng(2)
+    free = rng.permutation(np.setdiff1d(np.arange(ndofs), rng.choice(ndofs, 20, replace=False)))
+    _, full = _fast(x, t, c, sigma, J, mixed=True)
+    pat, A = _fast(x, t, c, sigma, J, mixed=True, free=free)
+    _close(A, full.tocsr()[free][:, free])
+    # fill-reducing order: a permutation of the same rows
+    q = assembly.fill_reducing_order(pat)
+    assert np.array_equal(np.sort(q), np.arange(free.size))
+
+
+def _compression(nx=4, thermal=False):
+    points, tri = meshes.rectangle(1.0, 1.0, nx, nx, diagonal="crossed")
+    bottom, top, left = (meshes.edge_nodes(points, s) for s in ("bottom", "top", "left"))
+    bcs = (Dirichlet(bottom, 1, 0.0), Dirichlet(left, 0, 0.0), Dirichlet(top, 1, -2000.0))
+    tbc = (ThermalDirichlet(bottom, 293.0),) if thermal else ()
+    prob = Problem(tri, AISI_4340, formulation="mixed", thermal=thermal, rate_dependent=True,
+                   dirichlet=bcs, thermal_dirichlet=tbc)
+    return points, tri, prob
+
+
+@pytest.mark.parametrize("solver", ["splu", "spsolve"])
+def test_monolithic_matrix_equals_forms_path(distorted, monkeypatch, solver):
+    """The integrator's fixed-pattern matrix (with a contact stiffness) equals the forms path."""
+    points, tri, prob = _compression()
+    s = State.initial(points, tri.shape[0], 293.0)
+    rng = np.random.default_rng(5)
+    ne = tri.shape[0]
+    c = rng.normal(scale=1e5, size=(ne, 3, 3))
+    monkeypatch.setattr(implicit, "spatial_tangent", lambda *a, **k: c)
+    fast_int = implicit.ImplicitIntegrator(prob, s, assembly="numba", solver=solver)
+    ref_int = implicit.ImplicitIntegrator(prob, s, assembly="forms", solver=solver)
+    assert np.array_equal(fast_int.order, ref_int.order)
+    x = points + 0.02 * np.column_stack([np.sin(3 * points[:, 1]), points[:, 0] ** 2])
+    p = rng.normal(scale=100.0, size=points.shape[0])
+    F_n_inv = np.broadcast_to(np.eye(2), (ne, 2, 2)).copy()
+    h = 1e-7
+    ev = fast_int._evaluate(s, x, p, h, h, F_n_inv)
+    _close(fast_int._tangent(ev, h), ref_int._tangent(ev, h))
+    # node-block contact stiffness (inside the pattern) and a long-range one (fallback path)
+    nu = fast_int.nu
+    for rows, cols in [([0, 1, 0, 1], [0, 1, 1, 0]), ([0, 2 * (points.shape[0] - 1)], [2 * (points.shape[0] - 1), 0])]:
+        ev.contact_stiffness = sp.csr_matrix((rng.normal(size=len(rows)) * 1e4, (rows, cols)), shape=(nu, nu))
+        _close(fast_int._tangent(ev, h), ref_int._tangent(ev, h))
+
+
+@pytest.mark.parametrize("solver", ["splu", "spsolve"])
+def test_newton_iterates_agree(solver):
+    """Both assemblies (and both solvers) give the same Newton iterates and states (thermal, plastic)."""
+    points, tri, prob = _compression(thermal=True)
+    s0 = State.initial(points, tri.shape[0], 293.0)
+    h = 2e-6
+    runs = {}
+    for asm_path in ("numba", "forms"):
+        runs[asm_path] = list(implicit.evolve(prob, s0, h, 6, assembly=asm_path, solver=solver))
+    a, b = runs["numba"][-1], runs["forms"][-1]
+    assert b.material.eps_p.max() > 0.0 and b.T.max() > 293.0   # plastic and heating
+    assert [s.newton_iterations for s in runs["numba"]] == [s.newton_iterations for s in runs["forms"]]
+    assert [s.thermal_iterations for s in runs["numba"]] == [s.thermal_iterations for s in runs["forms"]]
+    np.testing.assert_allclose(a.x, b.x, rtol=0, atol=1e-12 * np.abs(b.x).max())
+    np.testing.assert_allclose(a.p, b.p, rtol=0, atol=1e-9 * np.abs(b.p).max())
+    np.testing.assert_allclose(a.T, b.T, rtol=1e-12)
+
+
+def test_thermal_matrix_equals_forms(distorted):
+    X, x, t, *_ = distorted
+    nn = x.shape[0]
+    rng = np.random.default_rng(3)
+    drdT = rng.normal(size=t.shape[0])
+    k = 0.0445
+    pat = assembly.FixedPattern(t, np.arange(nn), nn)
+    data = np.zeros(pat.nnz)
+    grads, areas = kinematics.element_gradients(x, t)
+    assembly.fill_thermal(data, pat.scatter, grads, areas, k, drdT)
+    bases = forms.build_bases(_mesh(x, t))
+    Kp = asm(forms.plastic_heat_tangent_form, bases.s1, **forms._kw(bases.s1, None, drdtheta=drdT))
+    _close(pat.matrix(data), forms.conductivity(bases, k) - Kp)
+
+
+def test_implicit_heat_paths_agree():
+    points, tri, prob = _compression(nx=6, thermal=True)
+    s0 = State.initial(points, tri.shape[0], 293.0)
+    dV0 = prob.reference_volumes(s0)
+    rng = np.random.default_rng(4)
+    r0 = rng.uniform(0, 1e6, tri.shape[0])
+
+    def src(Te):  # a temperature-dependent source with a nonzero tangent
+        return r0 * (1 - 1e-3 * (Te - 293.0)), -1e-3 * r0
+
+    out = {}
+    for path in ("numba", "forms"):
+        heat = ImplicitHeat(prob, s0, dV0, tol=1e-10, assembly=path)
+        out[path] = heat.solve(s0.T, points * 1.01, 1e-4, src)
+    assert out["numba"][1] == out["forms"][1]
+    np.testing.assert_allclose(out["numba"][0], out["forms"][0], rtol=1e-12)
+    assert out["numba"][0].max() > 293.5
+
+
+def test_solvers_agree():
+    rng = np.random.default_rng(8)
+    n = 200
+    A = sp.random(n, n, density=0.03, random_state=9, format="csc") + sp.diags(rng.uniform(5, 6, n))
+    b = rng.normal(size=n)
+    np.testing.assert_allclose(assembly.solve(A.tocsc(), b, "splu"), assembly.solve(A.tocsc(), b, "spsolve"),
+                               rtol=1e-10)
+    # a matrix that needs pivoting (zero diagonal): splu without pivots fails, the fallback answers
+    P = sp.csc_matrix(np.array([[0.0, 1.0], [1.0, 0.0]]))
+    np.testing.assert_allclose(assembly.solve(P, np.array([1.0, 2.0]), "splu"), [2.0, 1.0])
+    with pytest.raises(ValueError):
+        assembly.solve(P, np.ones(2), "lapack")
