@@ -176,6 +176,9 @@ class ExplicitIntegrator:
         self.w_int = 0.0
         self.w_ext = 0.0
         self._steps_on_mesh = 0
+        self.w_contact = 0.0
+        self._dx_prev = np.zeros_like(state.x)
+        self._fc_prev = np.zeros_like(state.x)
         if self.fast:
             self._allocate_fast(problem)
 
@@ -250,22 +253,9 @@ class ExplicitIntegrator:
         v_d = p.dirichlet_velocity(s.t + 0.5 * h)
         xf = x_new.reshape(-1)
         xf[self.dir_dofs] = x_n.reshape(-1)[self.dir_dofs] + h * v_d
-        # 2. contact correction of the prediction (Sect. 6): the tool's force acts at t_n, so it adds
-        #    a_corr to a_n and h/2·a_corr to v_n retroactively; the predictor then moves the node by
-        #    h²·a_corr more, which lands it on the tool surface for a_corr = −g_N n / h².
-        contact_force = np.zeros_like(x_new)
+        # 2. contact correction of the prediction (Sect. 6); energy balance of state n
         v_half = s.v + 0.5 * h * s.a
-        contact_work = 0.0
-        if self.contact is not None:
-            a_corr = self.contact.correction(x_new, h, t_new, self.mass, s)
-            acf = a_corr.reshape(-1)
-            acf[self.dir_dofs] = 0.0
-            x_new = x_new + h * h * a_corr
-            # work of the impulse m·h·a_corr = its exact kinetic-energy effect J·(v_before + v_after)/2;
-            # a kinematic (inelastic) contact dissipates, so this is not a conservative force
-            contact_work = float(np.sum(self.mass[:, None] * h * a_corr * (v_half + 0.5 * h * a_corr)))
-            v_half = v_half + h * a_corr
-            contact_force = self.mass[:, None] * a_corr
+        x_new, v_half, contact_force = self._contact(s, x_new, v_half, h, t_new)
         # 3. kinematics and return mapping at θ_n
         grads_n, _ = kinematics.element_gradients(x_n, t)
         f = kinematics.relative_deformation_gradient(grads_n, x_new, t)
@@ -310,7 +300,15 @@ class ExplicitIntegrator:
             T=T_new, material=rm.state, stress=sigma, eps_p_rate=rm.eps_p_rate,
             heat_source=rm.heat_source, contact_force=contact_force, dt=h,
         )
-        self._check(s, new, f_int, f_ext, contact_work)
+        if not (np.all(np.isfinite(new.x)) and np.all(np.isfinite(new.v)) and np.all(np.isfinite(new.p))):
+            raise NumericalFailure("non-finite displacement, velocity or pressure", step=new.step,
+                                   time=new.t, last_good=s)
+        du = x_new - x_n
+        f_ext_total = self._external_with_reaction(f_int, f_ext)
+        dw_int = 0.5 * float(np.sum(du * (self._f_int_prev + f_int)))
+        dw_ext = 0.5 * float(np.sum(du * (self._f_ext_prev + f_ext_total)))
+        self._f_int_prev, self._f_ext_prev = f_int, f_ext_total
+        self._accumulate_work(dw_int, dw_ext, du, contact_force)
         return new
 
     def _step_fast(self, s: State) -> State:
@@ -327,18 +325,8 @@ class ExplicitIntegrator:
         v_half = self._v_half
         kinematics.explicit_predictor(x_n, s.v, s.a, h, dirs, self._dirichlet_velocity(s.t + 0.5 * h),
                                       x_new, v_half)
-        # 2. contact correction of the prediction (Sect. 6), as in the numpy path
-        if self.contact is not None:
-            a_corr = self.contact.correction(x_new, h, t_new, self.mass, s)
-            acf = a_corr.reshape(-1)
-            acf[self.dir_dofs] = 0.0
-            x_new = x_new + h * h * a_corr
-            contact_work = float(np.sum(self.mass[:, None] * h * a_corr * (v_half + 0.5 * h * a_corr)))
-            v_half = v_half + h * a_corr
-            contact_force = self.mass[:, None] * a_corr
-        else:
-            contact_force = np.zeros((nn, 2))
-            contact_work = 0.0
+        # 2. contact correction of the prediction (Sect. 6); energy balance of state n
+        x_new, v_half, contact_force = self._contact(s, x_new, v_half, h, t_new)
         # 3. gradients, f and return mapping at θ_n; F_vol of J_{n+1} (mixed)
         be, eps = np.empty((ne, 4)), np.empty(ne)
         sigma, rate, heat = np.empty((ne, 4)), np.empty(ne), np.empty(ne)
@@ -401,29 +389,49 @@ class ExplicitIntegrator:
         if not finite:
             raise NumericalFailure("non-finite displacement, velocity or pressure", step=new.step,
                                    time=new.t, last_good=s)
-        self.w_int += dw_int
-        self.w_ext += dw_ext + contact_work
         self._f_int_prev, self._f_ext_prev = f_int, f_ext
-        self._energy_check(s, new, ke)
+        self._accumulate_work(dw_int, dw_ext, x_new - x_n, contact_force)
         return new
 
-    def _check(self, old: State, new: State, f_int: np.ndarray, f_ext: np.ndarray,
-               contact_work: float = 0.0):
-        """NaN and energy-balance checks; the reaction of supports counts as external work."""
-        if not (np.all(np.isfinite(new.x)) and np.all(np.isfinite(new.v)) and np.all(np.isfinite(new.p))):
-            raise NumericalFailure("non-finite displacement, velocity or pressure", step=new.step,
-                                   time=new.t, last_good=old)
-        du = new.x - old.x
-        f_ext_total = self._external_with_reaction(f_int, f_ext)
-        self.w_int += 0.5 * float(np.sum(du * (self._f_int_prev + f_int)))
-        self.w_ext += 0.5 * float(np.sum(du * (self._f_ext_prev + f_ext_total))) + contact_work
-        self._f_int_prev, self._f_ext_prev = f_int, f_ext_total
-        self._energy_check(old, new, self.kinetic_energy(new.v))
+    def _contact(self, s: State, x_new, v_half, h: float, t_new: float):
+        """Contact correction of the prediction, then the energy balance of the start state.
 
-    def _energy_check(self, old: State, new: State, ke: float):
-        """Belytschko's energy balance |ΔKE + W_int − W_ext| ≤ tol · max energy term."""
-        imbalance = abs(ke - self._ke0 + self.w_int - self.w_ext)
-        scale = max(ke, abs(self.w_int), abs(self.w_ext), self._ke0)
+        The tool's force acts at t_n: a_corr is added to a_n and h/2·a_corr to v_n retroactively,
+        so the predictor moves the node by h²·a_corr more, onto the tool surface for
+        a_corr = −g_N n / h². Returns (x_{n+1}, v_{n+½}, contact force m·a_corr on the workpiece).
+        """
+        if self.contact is None:
+            contact_force = np.zeros_like(x_new)
+            self._energy_check(s, self.kinetic_energy(s.v), contact_force)
+            return x_new, v_half, contact_force
+        a_corr = self.contact.correction(x_new, h, t_new, self.mass, s)
+        a_corr.reshape(-1)[self.dir_dofs] = 0.0
+        contact_force = self.mass[:, None] * a_corr
+        self._energy_check(s, self.kinetic_energy(s.v + 0.5 * h * a_corr), contact_force)
+        return x_new + h * h * a_corr, v_half + h * a_corr, contact_force
+
+    def _accumulate_work(self, dw_int: float, dw_ext: float, dx: np.ndarray, contact_force: np.ndarray):
+        """Trapezoidal work of the interval [t_n, t_{n+1}] just stepped (the contact part is booked
+        by :meth:`_energy_check` once the force at t_{n+1} is known)."""
+        self.w_int += dw_int
+        self.w_ext += dw_ext
+        self._fc_prev = contact_force
+        self._dx_prev = dx
+
+    def _energy_check(self, s: State, ke: float, contact_force: np.ndarray):
+        """Belytschko's energy balance |ΔKE + W_int − W_ext| ≤ tol · max energy term, for state ``s``.
+
+        It runs one step late, when the contact force at t_n (found while predicting t_{n+1}) is
+        known: the kinetic energy uses v_n + h/2·a_corr,n, the velocity that includes the impulse
+        acting at t_n, and the contact force enters the work like every other force at a step,
+        trapezoidally, ½(F_c,n−1 + F_c,n)·(x_n − x_{n−1}). Without that, a node resting on the tool
+        carries a spurious h·a_corr/2 in its velocity and the balance drifts by its energy (≈1 %).
+        """
+        if self._steps_on_mesh > 0:
+            self.w_contact += 0.5 * float(np.sum((self._fc_prev + contact_force) * self._dx_prev))
+        w_ext = self.w_ext + self.w_contact
+        imbalance = abs(ke - self._ke0 + self.w_int - w_ext)
+        scale = max(ke, abs(self.w_int), abs(w_ext), self._ke0)
         self._steps_on_mesh += 1
         # the first steps after a sudden start carry an O(h) start-up imbalance (≈10 % at step 1,
         # < 1 % by step 10 for an impulsive velocity); an unstable mode grows without bound
@@ -433,7 +441,7 @@ class ExplicitIntegrator:
                 f"energy balance violated: |ΔKE + W_int − W_ext| = {imbalance:.3e} mJ is "
                 f"{imbalance / scale:.1%} of the largest energy term (tolerance "
                 f"{self.energy_tolerance:.0%}); the time step {self.dt:.3e} s is probably above "
-                f"the stable step", step=new.step, time=new.t, last_good=old)
+                f"the stable step", step=s.step, time=s.t, last_good=s)
 
 
 def evolve(problem: Problem, state: State, dt: float, nsteps: int, *,

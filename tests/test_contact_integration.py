@@ -31,7 +31,7 @@ F_LINEAR = E_PLANE * DELTA / L * HB                 # 110.16 N per mm of thickne
 N_IMPLICIT = 100
 # The explicit energy check trips on contact-driven loading at the default 5 % (see
 # test_explicit_energy_check_accepts_contact_loading below): the contact runs use 10 %.
-EXPLICIT_ENERGY_TOL = 0.1
+EXPLICIT_ENERGY_TOL = 0.05  # the default of the explicit scheme
 
 
 def smooth(s):
@@ -215,9 +215,6 @@ def test_contact_drive_equals_prescribed_displacement(pushed):
     assert np.max(np.abs(rec[held, 1] - R[held])) < 2e-4 * F_LINEAR
 
 
-@pytest.mark.xfail(strict=True, reason="explicit.py energy balance with contact: ~6 % imbalance at "
-                   "step 11 and a persistent 1 % where the same motion prescribed as a support gives "
-                   "0.7 % and 3e-10 (reported to the explicit integrator's owner)")
 def test_explicit_energy_check_accepts_contact_loading():
     """The pushed block at the stable step passes the default 5 % energy check (it does when the same
     motion is prescribed on the edge instead, see test_contact_drive_equals_prescribed_displacement)."""

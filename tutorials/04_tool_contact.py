@@ -151,9 +151,8 @@ histories = {}
 dt_exp = explicit.stable_time_step(problem, points).used
 n_exp = int(np.ceil(T_END / dt_exp))
 contact = ToolContact(push_tool, candidates=right, travel=travel)
-# energy_tolerance: the explicit energy check is still tuned on supports, not on contact loading
 histories["explicit (predictor-corrector)"] = record(
-    explicit.evolve(problem, state0, T_END / n_exp, n_exp, contact=contact, energy_tolerance=0.1),
+    explicit.evolve(problem, state0, T_END / n_exp, n_exp, contact=contact),
     contact)
 n_imp = 40 if QUICK else 100
 for scale in (1.0, 100.0, 1000.0):
