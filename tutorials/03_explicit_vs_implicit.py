@@ -146,6 +146,15 @@ for n, h, ratio, acc, it, wall, ms, err in rows:
     print(f"{n:6d} {h:10.2e} {ratio:8.1f} {acc:8d} {it:11.2f} {wall:9.2f} {ms:8.1f} {err:10.2e}")
 print(f"explicit reference: {n_exp} steps, {wall_exp:.2f} s")
 
+# %% [markdown]
+# Two things to read in the table. The difference first falls roughly like h² (second-order
+# schemes), then levels off at a few 1e-4: the explicit run is a reference, not the exact
+# solution — it has its own (lumped-mass, central-difference) error, and below that level the two
+# schemes just disagree by it. And the cost per implicit step is roughly constant (a few Newton
+# iterations, each with one sparse LU), so the total cost is proportional to the number of steps;
+# on this tiny mesh an implicit step costs as much as ~30 explicit ones, and the ratio grows with
+# the mesh (the sparse LU grows faster than linearly with the number of unknowns).
+
 # %%
 fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(10, 4))
 ax1.plot(1e6 * rec_exp[:, 0], rec_exp[:, 1], "k-", lw=2, label=f"explicit ({n_exp} steps)")
