@@ -165,8 +165,11 @@ def _solve_delta_gamma(norm_tr, mu_bar, eps_n, T, dt, material, rate_dependent, 
     R(0)/(2μ̄) (an upper bound of the root, away from the infinite slope of εⁿ at ε = 0). A
     Newton step that leaves the current bracket [lo, hi] is replaced by the Newton step from lo
     (R is usually convex, so that step lands in (lo, root]: this rescues the steep rate term at
-    small Δt), and if that too leaves the bracket, by bisection. Converged when |R| ≤ tol ‖s_tr‖
-    (or the bracket has collapsed to round-off).
+    small Δt), and if that too leaves the bracket, by bisection. An iteration that did not halve
+    |R| is followed by a bisection step (geometric when the bracket spans more than a factor 4):
+    at a virgin point that barely yields, the root lies where the slope of εⁿ is nearly infinite
+    and Newton alone only creeps towards it (≈5 % of the bracket per iteration). Converged when
+    |R| ≤ tol ‖s_tr‖ (or the bracket has collapsed to round-off).
     """
     def residual(dg, idx):
         rate = SQRT23 * dg / dt if rate_dependent else 0.0
@@ -186,10 +189,13 @@ def _solve_delta_gamma(norm_tr, mu_bar, eps_n, T, dt, material, rate_dependent, 
     x = np.minimum(R_lo / (2.0 * mu_bar), hi)
     d_eps_out = np.zeros(m)
     d_rate_out = np.zeros(m)
+    absR_prev = np.full(m, np.inf)
     active = everything
     for _ in range(max_iter):
         xa = x[active]
         R, dR, d_eps, d_rate = residual(xa, active)
+        slow = np.abs(R) > 0.5 * absR_prev[active]
+        absR_prev[active] = np.abs(R)
         done = (np.abs(R) <= tol * norm_tr[active]) | (hi[active] - lo[active] <= 4e-16 * hi[active])
         d_eps_out[active] = d_eps
         d_rate_out[active] = d_rate
@@ -203,7 +209,8 @@ def _solve_delta_gamma(norm_tr, mu_bar, eps_n, T, dt, material, rate_dependent, 
         bad = ~((step > la) & (step < ha))                  # also catches NaN
         step = np.where(bad, la - R_lo[active] / dR_lo[active], step)
         bad = ~((step > la) & (step < ha))
-        step = np.where(bad, 0.5 * (la + ha), step)
+        bisect = np.where((la > 0.0) & (ha > 4.0 * la), np.sqrt(la * ha), 0.5 * (la + ha))
+        step = np.where(bad | slow, bisect, step)
         x[active] = np.where(done, xa, step)
         active = active[~done]
         if active.size == 0:

@@ -20,7 +20,7 @@ Algorithm, in the reference's order of operations: the trial state, the static t
 ‖s_tr‖ > √(2/3) σ_JC(ēᵖ_n, 0, θ), the safeguarded Newton on
 R(Δγ) = ‖s_tr‖ − 2μ̄Δγ − √(2/3) σ_JC(ēᵖ_n + √(2/3)Δγ, √(2/3)Δγ/Δt, θ) with bracket
 [0, ‖s_tr‖/2μ̄], the perfectly plastic start min(R(0)/2μ̄, hi), the "Newton from lo" rescue,
-bisection, and the stop |R| ≤ tol ‖s_tr‖ or a collapsed bracket, all points in lock-step like the
+bisection (also after an iteration that did not halve |R|), and the stop |R| ≤ tol ‖s_tr‖ or a collapsed bracket, all points in lock-step like the
 reference (one sweep = one Newton iteration of every active point). Done once instead of
 repeatedly, which does not change a bit: the thermal factor 1 − θ*ᵐ per point (θ is fixed during
 the mechanical step), and the flow stress at the converged point, which is the one of the last
@@ -51,7 +51,7 @@ SIGMA_IRREDUCIBLE, SIGMA_MIXED, SIGMA_NONE = 0, 1, 2
 # layout of the packed parameter vector
 _A, _B, _N, _C, _E0, _TM, _TR, _M, _ETA, _FLOOR, _MU, _KAPPA, _TINY = range(13)
 # rows of the Newton work array (compacted over the active points)
-_X, _LO, _HI, _RLO, _DRLO, _ARGP, _ARGD, _ARGL, _P, _D, _L = range(11)
+_X, _LO, _HI, _RLO, _DRLO, _ARGP, _ARGD, _ARGL, _P, _D, _L, _RPREV = range(12)
 
 
 def material_parameters(material: JohnsonCook) -> np.ndarray:
@@ -157,6 +157,7 @@ def _newton_start(m, act, W, hpow, mu_bar, therm, eps_n, dt, rate_dependent, prm
         if not rate_dependent:
             d_rate = 0.0
         W[_LO, j] = 0.0
+        W[_RPREV, j] = np.inf
         W[_DRLO, j] = -2.0 * mu_bar[k] - (2.0 / 3.0) * (d_eps + d_rate / dt)
         W[_X, j] = min(W[_RLO, j] / (2.0 * mu_bar[k]), W[_HI, j])
     _args(m, act, W, eps_n, dt, rate_dependent, prm)
@@ -200,6 +201,7 @@ def _newton_sweep(m, act, W, norm_tr, mu_bar, therm, eps_n, dt, rate_dependent, 
             sig_out[k] = sig
             continue
         R_lo, dR_lo = W[_RLO, j], W[_DRLO, j]
+        slow = abs(R) > 0.5 * W[_RPREV, j]
         if R > 0.0:
             lo, R_lo, dR_lo = x, R, dR
         if R < 0.0:
@@ -208,9 +210,12 @@ def _newton_sweep(m, act, W, norm_tr, mu_bar, therm, eps_n, dt, rate_dependent, 
         if not (step > lo and step < hi):               # also catches NaN
             step = lo - R_lo / dR_lo
             if not (step > lo and step < hi):
-                step = 0.5 * (lo + hi)
+                slow = True
+        if slow:  # as the reference: bisect after an iteration that did not halve |R|
+            step = np.sqrt(lo * hi) if (lo > 0.0 and hi > 4.0 * lo) else 0.5 * (lo + hi)
         act[w] = k
         W[_X, w], W[_LO, w], W[_HI, w], W[_RLO, w], W[_DRLO, w] = step, lo, hi, R_lo, dR_lo
+        W[_RPREV, w] = abs(R)
         w += 1
     _args(w, act, W, eps_n, dt, rate_dependent, prm)
     return w
@@ -286,7 +291,7 @@ class ReturnMappingWorkspace:
         self.norm_tr, self.mu_bar, self.therm = np.empty(n), np.empty(n), np.empty(n)
         self.plastic = np.zeros(n, dtype=np.bool_)
         self._act = np.empty(n, dtype=np.int64)
-        self._W = np.zeros((11, n))
+        self._W = np.zeros((12, n))
         self.delta_gamma = np.zeros(n)
         self._sig = np.zeros(n)
         self.sweeps = 0                #: Newton sweeps of the last run

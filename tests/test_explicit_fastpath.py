@@ -95,21 +95,24 @@ def test_return_mapping_reports_failures_like_numpy():
         return_mapping_fast(f, state, np.full(200, -1.0), 1e-9, AISI_4340)
 
 
-def test_first_yield_stall_is_reported_by_both():
+def test_first_yield_converges_at_a_virgin_point():
     """A virgin point yielding by 0.25 MPa at an explicit step: the root lies at ēᵖ ≈ 4e-13 <
-    EPS_P_TINY, where the Newton slope is capped, and the reference's safeguarded Newton creeps
-    (the bracket shrinks ~5 % per iteration). Both implementations report it, identically."""
+    EPS_P_TINY, where the slope of εⁿ is nearly infinite and plain safeguarded Newton creeps (the
+    bracket shrank ~5 % per iteration and 100 iterations did not suffice). The bisection after an
+    iteration that does not halve |R| converges it; both implementations agree to round-off and
+    the stress is on the yield surface."""
     f = np.array([[[1.000003402001514, -1.509044017211636e-05],
                    [3.278675116100138e-05, 0.9999878288348256]]])
     state = MaterialState([[1.0041015811147294, 0.9942856230679646, 0.002969532356284902,
                             1.0016477625752183]], [0.0], [0.9975334372215013])
     args = (f, state, 293.0175461571261, 1.1826706268997233e-09, AISI_4340)
-    for fn in (return_mapping, return_mapping_fast):
-        with pytest.raises(RuntimeError, match="did not converge for 1 points"):
-            fn(*args)
-    ref = return_mapping(*args, max_iter=1000)
-    fast = return_mapping_fast(*args, max_iter=1000)
+    ref = return_mapping(*args, max_iter=40)
+    fast = return_mapping_fast(*args, max_iter=40)
     _close(fast.cauchy, ref.cauchy)
+    assert ref.plastic[0] and 0.0 < ref.state.eps_p[0] < 1e-11
+    s = ref.dev_kirchhoff[0]
+    norm = np.sqrt(s[0] ** 2 + s[1] ** 2 + s[3] ** 2 + 2 * s[2] ** 2)
+    assert norm == pytest.approx(np.sqrt(2 / 3) * ref.flow_stress[0], rel=1e-10)
 
 
 # ------------------------------------------------------------------------- fused step kernels
@@ -244,9 +247,6 @@ def _compression(formulation="mixed", thermal=False, nx=6):
 def test_fast_and_numpy_runs_agree(formulation, thermal, lagged):
     points, tri, prob = _compression(formulation, thermal)
     s0 = State.initial(points, tri.shape[0], 293.0)
-    # pre-strained: from ēᵖ = 0 the reference Newton can stall at first yield (see
-    # test_first_yield_stall_is_reported_by_both), which both paths would report
-    s0.material.eps_p[:] = 2e-3
     h = explicit.stable_time_step(prob, points).used
     if lagged:
         h *= 0.5
