@@ -41,9 +41,11 @@ def volumetric_load(dV0: np.ndarray, t: np.ndarray, J: np.ndarray, nnodes: int) 
 class PressureProjection:
     """Factorized (M_p + M_stab) of one mesh and the per-step pressure solve (Eq. 74).
 
-    A sparse LU of the ≈5,700-node PPP matrix costs a few ms once per mesh; each solve is a pair of
-    triangular solves (≈0.1–0.3 ms), cheaper than a warm-started CG to round-off
-    (``benchmarks/bench_integrators.py`` measures both).
+    The matrix is symmetric, so the LU uses the minimum-degree ordering of AᵀA + A
+    (``MMD_AT_PLUS_A``): on the ≈5,600-node benchmark mesh it factorizes in 6 ms and solves in
+    0.20 ms, against 16 ms / 0.46 ms with SuperLU's default COLAMD and 0.34 ms for a Jacobi CG
+    warm-started from the previous pressure (6 iterations to 1e-10;
+    ``benchmarks/bench_integrators.py``).
     """
 
     def __init__(self, problem, state, dV0: np.ndarray):
@@ -54,7 +56,7 @@ class PressureProjection:
         self.nnodes = state.x.shape[0]
         self.matrix = pressure_matrix(state.x, t, state.material.J, mat.kappa, mat.mu,
                                       problem.stabilization_alpha)
-        self.lu = spla.splu(self.matrix)
+        self.lu = spla.splu(self.matrix, permc_spec="MMD_AT_PLUS_A")
 
     def solve(self, J: np.ndarray) -> np.ndarray:
         """Nodal pressure (MPa, positive in tension) for the element volume ratios ``J``."""
