@@ -24,22 +24,24 @@ thermal iterations per step in both runs, the same iterates):
     ================  ======================  ==================
     phase             before (forms/spsolve)  after (numba/splu)
     ================  ======================  ==================
-    return mapping                      51.6                50.0
-    residual                            17.8                17.4
-    assembly                           213.9                 9.6
-    solve                              680.4               194.6
+    return mapping                      51.6                53.0
+    residual                            17.8                17.3
+    assembly                           213.9                 9.2
+    solve                              680.4               178.3
     line search                          0.5                 0.4
-    thermal                             57.9                16.2
+    thermal                             57.9                14.9
     other                                5.1                 4.4
-    per step                            1027                 293
-    per Newton iter.                     257                  73
+    per step                            1027                 278
+    per Newton iter.                     257                  69
     ================  ======================  ==================
 
 The original integrator (commit 2a3835f) took 0.97–1.01 s per step on the same problem. Per-mesh
-setup of the "after" path: ≈ 0.23 s (bases, mass, M_p + M_stab, two fixed patterns ≈ 40 ms each,
-two fill-reducing orders ≈ 50 ms each). ``--solvers`` (one Newton matrix, 16,650 unknowns,
+setup of the "after" path: ≈ 0.23 s (bases, mass, M_p + M_stab, the u–p fixed pattern ≈ 2 × 40 ms,
+the u–p fill-reducing order ≈ 50 ms). ``--solvers`` (one Newton matrix, 16,650 unknowns,
 341k non-zeros): spsolve 168 ms, splu COLAMD 168 ms, splu MMD_AT_PLUS_A without pivoting 50 ms,
-splu NATURAL on the per-mesh MMD order 44 ms.
+splu NATURAL on the per-mesh MMD order 44 ms (≈ 38 ms with ``relax=4, panel_size=4``, the
+default). METIS nested dissection (pymetis, tried) gives more fill and 47 ms: SuperLU's
+factorization, ≈ 40 ms × 4 Newton iterations, bounds the step at ≈ 0.2 s with scipy alone.
 
 "Before" is the integrator as of commit 2a3835f (scikit-fem forms + ``bmat`` + slicing per
 iteration, ``spsolve`` with COLAMD and partial pivoting, scikit-fem bases per thermal step); the
