@@ -433,10 +433,14 @@ class ExplicitIntegrator:
         imbalance = abs(ke - self._ke0 + self.w_int - w_ext)
         scale = max(ke, abs(self.w_int), abs(w_ext), self._ke0)
         self._steps_on_mesh += 1
+        # A node hitting the tool gets the impulse at t_n while its force only starts to work over
+        # [t_n, t_{n+1}], booked at the next check: the balance is off by that node's new kinetic
+        # energy for exactly one step. Such steps are not judged (instability grows for many).
+        impact = bool(np.any(np.any(contact_force != 0.0, axis=1) & ~np.any(self._fc_prev != 0.0, axis=1)))
         # the first steps after a sudden start carry an O(h) start-up imbalance (≈10 % at step 1,
         # < 1 % by step 10 for an impulsive velocity); an unstable mode grows without bound
-        if self._steps_on_mesh > 10 and scale > 0.0 and imbalance > self.energy_tolerance * scale \
-                and imbalance > 1e-15:
+        if self._steps_on_mesh > 10 and not impact and scale > 0.0 \
+                and imbalance > self.energy_tolerance * scale and imbalance > 1e-15:
             raise NumericalFailure(
                 f"energy balance violated: |ΔKE + W_int − W_ext| = {imbalance:.3e} mJ is "
                 f"{imbalance / scale:.1%} of the largest energy term (tolerance "
