@@ -65,6 +65,7 @@ class Counters:
     max_von_mises: float = 0.0
     max_temperature: float = 0.0
     max_strain_rate: float = 0.0
+    max_penetration: float = 0.0
     particles_start: int = 0
     wall: dict = field(default_factory=lambda: {"solve": 0.0, "contact": 0.0, "remesh": 0.0, "output": 0.0})
     force_acc: list = field(default_factory=lambda: [0.0, 0.0, 0.0])  # ∫F_c dt, ∫F_f dt, ∫dt
@@ -336,10 +337,13 @@ class CuttingRun:
         self.c.wall["output"] -= dt_wall
 
     def _check_tool_penetration(self, s: State):
-        """A particle deeper in the tool than h_min/2 has been lost through it: stop."""
+        """Track the deepest particle in the tool; one deeper than h_min/2 is lost through it: stop.
+
+        Checked at every remesh (every ``remesh.every_mm`` of travel) over all particles."""
         tool = self.tool0.position(s.t)
         g = tool.gap(s.x)
         worst = int(np.argmin(g))
+        self.c.max_penetration = max(self.c.max_penetration, float(-g[worst]))
         limit = 0.5 * self.scene.data["mesh"]["h_min_mm"]
         if g[worst] < -limit:
             raise NumericalFailure(
@@ -464,6 +468,7 @@ class CuttingRun:
             "inserted": c.inserted,
             "removed": c.removed,
             "max_rel_area_change": c.max_rel_area_change,
+            "max_penetration_mm": c.max_penetration,
             "wall_time_s": dict(c.wall),
             "max_von_mises_MPa": c.max_von_mises,
             "max_temperature_K": c.max_temperature,
