@@ -682,6 +682,8 @@ class ToolContact:
         self.candidates = None
         self.set_candidates(candidates)
         self.last = None
+        #: time step (s) that sets the implicit penalty κ = scale·m/h²; None: the step being taken
+        self.penalty_dt = None
 
     def set_candidates(self, candidates):
         """Nodes to test from now on (index array, boolean mask or None = all); call per mesh."""
@@ -732,7 +734,10 @@ class ToolContact:
         if self.mu > 0:
             kw = dict(x_prev=start.x, tool_prev=self.tool_at(start.t),
                       tangential_prev=self.tangential_history(start))
-        res = penalty_contact(x, mass, dt, self.tool_at(t_new), self.candidates,
+        # κ from the nominal step when the driver set one: a cut (halved) step must not stiffen
+        # the penalty 4× — that only makes the retried step harder for a node already inside
+        h_kappa = self.penalty_dt if self.penalty_dt is not None else dt
+        res = penalty_contact(x, mass, h_kappa, self.tool_at(t_new), self.candidates,
                               penalty_scale=self.penalty_scale, mu=self.mu,
                               tangential_scale=self.tangential_scale, **kw)
         self.last = res

@@ -292,7 +292,10 @@ class ImplicitIntegrator:
                 raise _NotConverged("non-finite Newton correction", history)
             delta = np.zeros(self.nu + self.np_)
             delta[self.order] = d
-            gamma, ev_new = self._line_search(s, x, p, delta, ev, h, t_new, F_n_inv)
+            try:
+                gamma, ev_new = self._line_search(s, x, p, delta, ev, h, t_new, F_n_inv)
+            except _NotConverged as err:  # keep the residual history for the error message
+                raise _NotConverged(f"iteration {it}: {err.reason}", history) from None
             x = x + gamma * delta[: self.nu].reshape(-1, 2)
             if self.np_:
                 p = p + gamma * delta[self.nu:]
@@ -320,49 +323,63 @@ class ImplicitIntegrator:
         return fast.solve(A, rhs, self.solver)
 
     def _line_search(self, s, x, p, delta, ev0, h, t_new, F_n_inv):
-        """Matthies–Strang line search on s(γ) = Δ·R(γ); returns (γ, evaluation at γ)."""
+        """Backtracking line search on the scaled residual (Eq. 61); returns (γ, evaluation at γ).
+
+        Merit φ(γ) = ½[(‖R_u‖/S_u)² + (‖R_p‖/S_p)²] with the force and volume scales S of the
+        iterate γ = 0 (Eq. 64), so both blocks count alike. The full Newton step is taken when it
+        decreases φ by the Armijo amount (φ(1) ≤ (1 − 2·10⁻⁴) φ(0)); otherwise γ is found by
+        safeguarded quadratic backtracking (model φ(0) + φ'(0)γ + cγ², φ'(0) = −2φ(0) for a Newton
+        direction, γ kept in [0.1, 0.5] of the previous trial). A trial that inverts an element is
+        halved. This replaces the Matthies–Strang search on s(γ) = Δ·R(γ) of an earlier version:
+        that one assumes a potential, and with the elastic/plastic and contact sets changing between
+        iterations (the JC rate term makes the onset of yield very stiff) it accepted steps that
+        multiplied ‖R‖ by 30 (tests/test_cutting.py runs into such states).
+        """
         def at(gamma):
             xg = x + gamma * delta[: self.nu].reshape(-1, 2)
             pg = p + gamma * delta[self.nu:] if self.np_ else p
             return self._evaluate(s, xg, pg, h, t_new, F_n_inv)
 
-        try:
-            ev1 = at(1.0)
-        except _NotConverged:
-            ev1 = None
+        su = max(ev0.norms["scale_u"], 1e-30)
+        # volume scale of R_p: at least the volumetric strain that a force of size S_u would cause
+        # over the body (R_p's own scale vanishes while the body is still undeformed)
+        area = self.dV0.sum()
+        strain_u = su / (self.problem.material.E * np.sqrt(area))
+        sp = max(ev0.norms.get("scale_p", 0.0), max(strain_u, 1e3 * np.finfo(float).eps) * area)
+
+        def merit(ev):
+            return 0.5 * ((ev.norms["R_u"] / su) ** 2 + (ev.norms.get("R_p", 0.0) / sp) ** 2)
+
         if not self.options.line_search:
-            if ev1 is None:
-                raise _NotConverged("full Newton step inverts an element", [])
-            return 1.0, ev1
-        s0 = float(delta @ ev0.R)
-        if ev1 is not None:
-            s1 = float(delta @ ev1.R)
-            # full step accepted when s drops enough, when Δ is no descent direction of s (then the
-            # search has nothing to offer) or when the residual norm decreased anyway
-            if abs(s1) <= 0.8 * abs(s0) or s0 >= 0.0 or s1 == s0 \
-                    or np.linalg.norm(ev1.R[self.free_idx]) < np.linalg.norm(ev0.R[self.free_idx]):
-                return 1.0, ev1
-        gamma_prev, s_prev = 0.0, s0
-        gamma = 0.5 if ev1 is None else max(0.1, min(1.0, s0 / (s0 - s1)))
-        for _ in range(6):
+            try:
+                return 1.0, at(1.0)
+            except _NotConverged:
+                raise _NotConverged("full Newton step inverts an element", []) from None
+        phi0 = merit(ev0)
+        eps = np.finfo(float).eps
+        floor_u = 1e3 * eps * self.problem.material.E * np.abs(x).max() * np.sqrt(self.nu)
+        floor_p = 1e3 * eps * self.dV0.sum()
+        if np.linalg.norm(delta[: self.nu]) <= 64 * eps * np.linalg.norm(x) or (
+                ev0.norms["R_u"] <= floor_u and ev0.norms.get("R_p", 0.0) <= floor_p):
+            return 1.0, at(1.0)  # residual at its round-off floor: nothing to search for
+        gamma, best = 1.0, None
+        for _ in range(8):
             try:
                 evg = at(gamma)
             except _NotConverged:
                 gamma *= 0.5
                 continue
-            sg = float(delta @ evg.R)
-            if abs(sg) <= 0.8 * abs(s0):
+            phi = merit(evg)
+            if phi <= (1.0 - 2e-4 * gamma) * phi0 or phi0 == 0.0:
                 return gamma, evg
-            # secant on s(γ), kept inside a sensible bracket
-            if sg != s_prev:
-                g_next = gamma - sg * (gamma - gamma_prev) / (sg - s_prev)
-            else:
-                g_next = 0.5 * gamma
-            gamma_prev, s_prev = gamma, sg
-            gamma = float(np.clip(g_next, 0.1, 1.0))
-        if ev1 is not None:
-            return 1.0, ev1
-        raise _NotConverged("line search found no admissible step", [])
+            if best is None or phi < best[1]:
+                best = (gamma, phi, evg)
+            c = (phi - phi0 + 2.0 * phi0 * gamma) / gamma**2
+            g_new = phi0 / c if c > 0.0 else 0.5 * gamma
+            gamma = float(np.clip(g_new, 0.1 * gamma, 0.5 * gamma))
+        if best is not None and best[1] < phi0:
+            return best[0], best[2]
+        raise _NotConverged("line search found no step that decreases the residual", [])
 
     def _finish(self, s: State, x, p, ev: _Evaluation, h, t_new, iterations) -> State:
         prob = self.problem

@@ -194,6 +194,7 @@ class CuttingRun:
             self.integrator = explicit.ExplicitIntegrator(self.problem, self.state, self.dt, contact=timed)
         else:
             self.dt = 1.0 / (sc["implicit"]["steps_per_mm"] * self.V)
+            self.contact.penalty_dt = self.dt
             opts = implicit.NewtonOptions(tol=sc["implicit"]["tolerance"],
                                           max_iterations=sc["implicit"]["max_iterations"],
                                           max_cuts=sc["implicit"]["max_cuts"])
@@ -274,7 +275,10 @@ class CuttingRun:
         tic = time.perf_counter()
         if self.travel >= self.c.next_frame - 1e-12:
             self._frame()
-        if self.cadence.due(self.state.x.T, self.triangles.T):
+        # element quality costs a pass over all elements: judged every few explicit steps (an
+        # explicit step moves particles by ~1e-3 h_min), every implicit step
+        check_quality = self.scheme == "implicit" or self.c.step % 16 == 0
+        if self.cadence.due(*((self.state.x.T, self.triangles.T) if check_quality else ())):
             self._remesh()
         if self.travel >= self.c.next_checkpoint - 1e-12:
             self._checkpoint()
@@ -301,6 +305,12 @@ class CuttingRun:
         self._track_maxima(s)
         self._check_tool_penetration(s)
         plastic_power = s.heat_source * s.material.J / max(self.material.eta_p, 1e-30)
+        # never insert a particle inside the tool or within h_min of it: an element that wraps the
+        # tip can have its centroid in the tool, and the contact would snap that particle out at
+        # ~g/h (km/s in an explicit step)
+        centroids = s.x[self.triangles].mean(axis=1)
+        near_tool = self.tool0.position(s.t).gap(centroids) < sc["mesh"]["h_min_mm"]
+        plastic_power = np.where(near_tool, 0.0, plastic_power)
         ef = {"be_bar": s.material.be_bar, "eps_p": s.material.eps_p, "J": s.material.J,
               "eps_p_rate": s.eps_p_rate, "heat_source": s.heat_source, "stress": s.stress}
         nf = {"x0": self.x0, "u": s.u, "v": s.v, "a": s.a, "p": s.p, "T": s.T,
@@ -331,6 +341,11 @@ class CuttingRun:
         self.c.max_rel_area_change = max(self.c.max_rel_area_change, rel)
         self.cadence.reset()
         self.c.travel_since_remesh = 0.0
+        # the quality trigger fires on elements that degraded since this remesh: a constrained
+        # Delaunay mesh keeps the boundary, so a poor boundary element may be the best available
+        # and must not trigger a remesh every step
+        self.cadence.min_quality = min(sc["remesh"]["min_quality"], 0.5 * rec.min_quality) \
+            if np.isfinite(rec.min_quality) else sc["remesh"]["min_quality"]
         self._build_mesh_objects()
         dt_wall = time.perf_counter() - tic
         self.c.wall["remesh"] += dt_wall
@@ -374,6 +389,10 @@ class CuttingRun:
         (self.out / "FAILED.txt").write_text(message + "\n")
 
     def _checkpoint(self):
+        """Write ``checkpoint.npz`` atomically (after flushing the force log, so a resume that
+        truncates the log at the checkpoint time loses no row before it)."""
+        if hasattr(self, "forces"):
+            self.forces.flush()
         s = self.state
         arrays = {
             "triangles": self.triangles, "segments": self.segments, "x0": self.x0,

@@ -1,0 +1,139 @@
+"""End-to-end orthogonal cutting (issue 6): reduced validation, resume, failure handling, outputs.
+
+The reduced validation runs the paper's 10 m/s case on a coarse mesh over 0.15 mm of travel with
+both schemes (``validation/reduced_cut.py --quick``); it is the slowest test of the suite.
+"""
+
+import importlib.util
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from pfem_skfem import output
+from pfem_skfem.cli import main
+from pfem_skfem.scene import demo_scene_path, load_scene
+from pfem_skfem.simulation import CuttingRun, RunFailure, resume_run, run_scene
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _load_validation(name):
+    spec = importlib.util.spec_from_file_location(name, ROOT / "validation" / f"{name}.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+@pytest.fixture(scope="module")
+def reduced(tmp_path_factory):
+    mod = _load_validation("reduced_cut")
+    out = tmp_path_factory.mktemp("reduced")
+    results = mod.run(quick=True, out=out)
+    print("\n" + mod.table(results))
+    return results, out
+
+
+def test_reduced_cut_schemes_agree(reduced):
+    """Steady cutting force of the two schemes within 5 %; both in the range of the paper's
+    Table 6 row (180 N) to within the coarse mesh's accuracy (±25 %); feed force positive."""
+    results, _ = reduced
+    e, i = results["runs"]["explicit"], results["runs"]["implicit"]
+    assert results["Fc_relative_difference"] < 0.05
+    for r in (e, i):
+        assert 0.75 * 180.0 < r["Fc_N"] < 1.25 * 180.0
+        assert r["Ff_N"] > 10.0
+
+
+def test_reduced_cut_forms_a_chip(reduced):
+    results, _ = reduced
+    for r in results["runs"].values():
+        assert r["chip"]["particles_lifted"] > 10
+        assert r["chip"]["thickness_mm"] is not None
+        assert r["chip"]["thickness_mm"] > r["chip"]["depth_of_cut_mm"]
+
+
+def test_reduced_cut_conserves_area_and_keeps_particles_out_of_the_tool(reduced):
+    results, _ = reduced
+    for scheme, r in results["runs"].items():
+        assert r["remeshes"] >= 70
+        assert r["max_rel_area_change"] < 1e-9
+        # explicit: predictor-corrector leaves ~round-off; implicit penalty (scale 1000): ≪ h_min
+        limit = 1e-9 if scheme == "explicit" else 0.05 * 0.01
+        assert r["max_penetration_mm"] < limit, scheme
+
+
+def test_reduced_cut_outputs(reduced):
+    _, out = reduced
+    run = out / "implicit"
+    summary = json.loads((run / "summary.json").read_text())
+    assert summary["status"] == "completed"
+    for key in ("solve", "contact", "remesh", "output", "total"):
+        assert summary["wall_time_s"][key] >= 0.0
+    forces = output.read_forces(run / "forces.csv")
+    assert forces["travel_mm"][-1] == pytest.approx(0.15, rel=1e-6)
+    assert np.all(np.diff(forces["time_s"]) > 0)
+    frames = output.VTKSeries(run / "frames", name="frame")
+    assert len(frames) >= 3 and np.all(np.diff(frames.times) > 0)
+    import meshio
+    last = meshio.read(run / "frames" / frames.frames[-1].file)
+    for name in ("displacement", "velocity", "pressure", "temperature"):
+        assert name in last.point_data
+    for name in ("von_mises", "eps_p", "eps_p_rate"):
+        assert name in last.cell_data
+
+
+def _tiny_scene(travel=0.012, scheme="implicit"):
+    scene = load_scene(demo_scene_path())
+    scene.data["cut"]["travel_mm"] = travel
+    scene.data["scheme"]["name"] = scheme
+    scene.data["output"].update({"plots": False, "checkpoint_every_mm": 0.004,
+                                 "steady_window_mm": None})
+    return scene
+
+
+@pytest.mark.parametrize("scheme", ["implicit", "explicit"])
+def test_interrupted_run_resumes_to_the_same_result(tmp_path, scheme):
+    """Stop after a checkpoint, resume from disk: same forces and final state as a straight run
+    (checkpoints are written right after a remesh, where a fresh integrator starts anyway)."""
+    straight = run_scene(_tiny_scene(scheme=scheme), tmp_path / "straight", progress=False)
+    run = CuttingRun(_tiny_scene(scheme=scheme), tmp_path / "cut", progress=False)
+    run._frame()
+    while run.travel < 0.006 - 1e-12:
+        run._step()
+    assert run.c.next_checkpoint > 0.006  # a checkpoint was written at 0.004 mm or later
+    del run
+    resumed = resume_run(tmp_path / "cut", progress=False)
+    assert resumed["status"] == "completed"
+    assert resumed["steps"] == straight["steps"] and resumed["remeshes"] == straight["remeshes"]
+    a = np.load(tmp_path / "straight" / "checkpoint.npz")
+    b = np.load(tmp_path / "cut" / "checkpoint.npz")
+    np.testing.assert_allclose(b["x"], a["x"], rtol=0, atol=1e-12)
+    fa = output.read_forces(tmp_path / "straight" / "forces.csv")
+    fb = output.read_forces(tmp_path / "cut" / "forces.csv")
+    np.testing.assert_allclose(fb["Fc_N"], fa["Fc_N"], rtol=1e-9, atol=1e-9)
+
+
+def test_numerical_failure_stops_with_the_last_good_state_on_disk(tmp_path):
+    """An explicit step above the stable step (paper's rule at C = 1 on a mesh whose element
+    bound is ~3× smaller) is caught: non-zero exit, cause and step named, last good state saved."""
+    scene = _tiny_scene(travel=0.02, scheme="explicit")
+    scene.data["explicit"].update({"cfl": 1.0, "time_step_rule": "paper"})
+    with pytest.raises(RunFailure, match=r"energy balance|inverted|non-finite"):
+        run_scene(scene, tmp_path / "bad", progress=False)
+    out = tmp_path / "bad"
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"].startswith("failed")
+    assert "step" in (out / "FAILED.txt").read_text()
+    ck = np.load(out / "checkpoint.npz")
+    assert np.all(np.isfinite(ck["x"]))
+    assert (out / "failure.vtu").is_file()
+
+
+def test_cli_bad_scene_exits_2_before_running(tmp_path, capsys):
+    bad = tmp_path / "bad.toml"
+    bad.write_text(demo_scene_path().read_text().replace("speed_m_s = 10", "speed_m_s = -10"))
+    assert main(["run", str(bad), "--out", str(tmp_path / "o"), "--no-progress"]) == 2
+    assert "[cut] speed_m_s" in capsys.readouterr().err
+    assert not (tmp_path / "o").exists()
