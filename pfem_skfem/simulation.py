@@ -56,6 +56,7 @@ class Counters:
     next_force: float = 0.0
     next_checkpoint: float = 0.0
     remeshes: int = 0
+    rescue_remeshes: int = 0
     inserted: int = 0
     removed: int = 0
     newton_iterations: int = 0
@@ -250,6 +251,23 @@ class CuttingRun:
         return summary
 
     def _step(self):
+        """One step, and the cadences after it. A step that inverts an element or whose Newton
+        fails on a mesh that has already aged is retried once on a fresh mesh of the last good
+        state (a PFEM mesh is disposable: remeshing is the cure for a tangled one); a failure on a
+        fresh mesh stops the run."""
+        try:
+            self._advance()
+        except NumericalFailure as err:
+            if self.c.travel_since_remesh <= 0.0:
+                raise
+            log.info("step %d failed on a mesh %.2e mm old (%s): remeshing and retrying",
+                     self.c.step + 1, self.c.travel_since_remesh, err)
+            self.c.rescue_remeshes += 1
+            self._remesh()
+            self._advance()
+        self._after_step()
+
+    def _advance(self):
         s0 = self.state
         h = min(self.dt, (self.travel_total - self.travel) / self.V * (1 + 1e-12))
         tic = time.perf_counter()
@@ -272,7 +290,10 @@ class CuttingRun:
         dx = self.V * (self.state.t - s0.t)
         self.c.travel_since_remesh += dx
         self.cadence.advance(dx)
+
+    def _after_step(self):
         tic = time.perf_counter()
+        remesh_before = self.c.wall["remesh"]
         if self.travel >= self.c.next_frame - 1e-12:
             self._frame()
         # element quality costs a pass over all elements: judged every few explicit steps (an
@@ -282,7 +303,7 @@ class CuttingRun:
             self._remesh()
         if self.travel >= self.c.next_checkpoint - 1e-12:
             self._checkpoint()
-        self.c.wall["output"] += time.perf_counter() - tic  # remesh time is moved out in _remesh
+        self.c.wall["output"] += time.perf_counter() - tic - (self.c.wall["remesh"] - remesh_before)
 
     # ------------------------------------------------------------------ forces
     def _sample_force(self, s: State):
@@ -347,9 +368,7 @@ class CuttingRun:
         self.cadence.min_quality = min(sc["remesh"]["min_quality"], 0.5 * rec.min_quality) \
             if np.isfinite(rec.min_quality) else sc["remesh"]["min_quality"]
         self._build_mesh_objects()
-        dt_wall = time.perf_counter() - tic
-        self.c.wall["remesh"] += dt_wall
-        self.c.wall["output"] -= dt_wall
+        self.c.wall["remesh"] += time.perf_counter() - tic
 
     def _check_tool_penetration(self, s: State):
         """Track the deepest particle in the tool; one deeper than h_min/2 is lost through it: stop.
@@ -481,6 +500,7 @@ class CuttingRun:
             "steps": c.step,
             "time_step_s": self.dt,
             "remeshes": c.remeshes,
+            "rescue_remeshes": c.rescue_remeshes,
             "particles_start": c.particles_start,
             "particles_end": int(self.state.x.shape[0]),
             "elements_end": int(self.triangles.shape[0]),
