@@ -533,8 +533,8 @@ def plot_forces(csv_path, png_path, window=None, paper=None, *, paper_label="pap
     png_path : str or Path
         Output PNG.
     window : tuple of float, optional
-        Steady travel window ``(a, b)`` in mm: shaded, and the mean filtered forces in it are shown
-        in the legend and returned.
+        Steady travel window ``(a, b)`` in mm: shaded, and the mean forces in it (raw samples, the
+        definition of the run summary) are shown in the legend and returned.
     paper : dict, optional
         Reference values in N, keys ``"Fc"`` and/or ``"Ff"``, drawn as dashed lines labelled
         ``"<paper_label> F_c = … N"``.
@@ -549,7 +549,7 @@ def plot_forces(csv_path, png_path, window=None, paper=None, *, paper_label="pap
     Returns
     -------
     dict
-        ``{"Fc": mean, "Ff": mean}`` over the window (N, from the filtered columns), or {} without a
+        ``{"Fc": mean, "Ff": mean}`` over the window (N, from the raw columns), or {} without a
         window.
     """
     plt = _pyplot()
@@ -561,7 +561,9 @@ def plot_forces(csv_path, png_path, window=None, paper=None, *, paper_label="pap
     if window is not None and len(s):
         ax.axvspan(*window, color="0.85", zorder=0, label=f"steady window {window[0]:g}–{window[1]:g} mm")
         try:
-            fc, ff = steady_value(s, np.column_stack([d["Fc_filtered_N"], d["Ff_filtered_N"]]), window)
+            # the raw samples, as the run summary does: a causal filter lags by about its
+            # wavelength, which biases the mean of a window near the start of a short run
+            fc, ff = steady_value(s, np.column_stack([d["Fc_N"], d["Ff_N"]]), window)
             steady = {"Fc": float(fc), "Ff": float(ff)}
         except ValueError as err:
             warnings.warn(f"plot_forces: {err}", stacklevel=2)

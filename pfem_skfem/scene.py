@@ -196,8 +196,27 @@ class Scene:
         return mat
 
     def to_toml(self) -> str:
-        """The scene's source text (written beside the outputs so a run can be resumed)."""
-        return self.source
+        """The scene as TOML, from its current ``data`` (edits made in Python included).
+
+        Written beside a run's outputs (``scene.toml``) so that ``resume`` runs exactly what ran;
+        :func:`parse_scene` of it gives back the same data.
+        """
+        def value(v):
+            if isinstance(v, bool):
+                return "true" if v else "false"
+            if isinstance(v, str):
+                return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+            if isinstance(v, list):
+                return "[" + ", ".join(value(x) for x in v) + "]"
+            return repr(v)
+
+        lines = [f"# scene written by pfem_skfem (every key; units in the names)"]
+        for section, keys in self.data.items():
+            lines.append(f"\n[{section}]")
+            for key, v in keys.items():
+                if v is not None:
+                    lines.append(f"{key} = {value(v)}")
+        return "\n".join(lines) + "\n"
 
 
 def _check_value(section: str, key: str, spec: Key, value):

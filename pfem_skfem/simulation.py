@@ -11,13 +11,14 @@ other edges traction-free; thermal: bottom and left held at θ₀, the rest adia
 with its rake face ``cut.start_gap_mm`` to the right of the workpiece and moves in −x at V.
 
 A run writes into its output folder: ``scene.toml`` (the scene it ran), ``forces.csv``, a VTK
-series (``frames/*.vtu`` + ``frames.pvd``), ``checkpoint.npz`` (resumable), ``summary.json``, and
+series (``frames/frame_*.vtu`` + ``frames/frame.pvd``), ``checkpoint.npz`` (resumable), ``summary.json``, and
 PNG plots. A run that goes numerically wrong raises :class:`RunFailure` after writing the last good
 state (``failure.vtu`` + checkpoint) and a summary whose ``status`` names the cause.
 """
 
 from __future__ import annotations
 
+import copy
 import json
 import logging
 import time
@@ -112,6 +113,8 @@ class CuttingRun:
 
     def __init__(self, scene: Scene, out_dir: str | Path, *, scheme: str | None = None,
                  progress: bool = True, _resume: dict | None = None):
+        # a run owns its copy of the scene: the caller's object is not changed by the override
+        scene = Scene(data=copy.deepcopy(scene.data), source=scene.source)
         if scheme is not None:
             if scheme not in ("explicit", "implicit"):
                 raise ValueError(f"scheme must be 'explicit' or 'implicit', got {scheme!r}")

@@ -87,3 +87,12 @@ def test_cli_check_reports_bad_key(tmp_path, capsys):
     assert "[cut] speed_m_s" in capsys.readouterr().err
     assert main(["check", str(demo_scene_path())]) == 0
     assert main(["run", str(tmp_path / "missing.toml")]) == 2
+
+
+def test_to_toml_round_trips_edits():
+    """scene.toml beside a run is written from the data, so Python edits are what a resume runs."""
+    s = parse_scene(MINIMAL)
+    s.data["cut"]["travel_mm"] = 0.05
+    s.data["output"]["steady_window_mm"] = [0.01, 0.05]
+    again = parse_scene(s.to_toml())
+    assert again.data == s.data
