@@ -18,7 +18,7 @@ from skfem import MeshTri
 
 from . import forms, kinematics
 
-__all__ = ["PressureProjection", "pressure_matrix", "volumetric_load"]
+__all__ = ["PressureProjection", "pressure_matrix", "volumetric_load", "volume_ratio_from_pressure"]
 
 
 def _mesh(x: np.ndarray, t: np.ndarray) -> MeshTri:
@@ -61,3 +61,22 @@ class PressureProjection:
     def solve(self, J: np.ndarray) -> np.ndarray:
         """Nodal pressure (MPa, positive in tension) for the element volume ratios ``J``."""
         return self.lu.solve(volumetric_load(self.dV0, self.t, J, self.nnodes))
+
+
+def volume_ratio_from_pressure(p: np.ndarray, kappa: float, iterations: int = 6) -> np.ndarray:
+    """Volume ratio J with κ ln J / J = p (the constitutive pressure of Eq. 6), per value of ``p``.
+
+    Used after a remesh of the mixed formulation: a new element's J is not known from its own
+    history, and a J copied from the closest old element is unrelated to the pressure field; the
+    mixed formulation's own constitutive relation gives J from the element pressure. Newton on
+    g(J) = ln J / J − p/κ from J = 1 (g' = (1 − ln J)/J²; |p|/κ ≪ 1/e, the maximum of ln J / J).
+    """
+    c = np.asarray(p, dtype=float) / kappa
+    if np.any(c >= 1.0 / np.e):
+        raise ValueError(f"pressure {np.max(p):.3e} MPa is beyond the range of kappa ln J / J "
+                         f"(max kappa/e = {kappa / np.e:.3e} MPa)")
+    J = np.ones_like(c)
+    for _ in range(iterations):
+        lnJ = np.log(J)
+        J = J - (lnJ / J - c) * J * J / (1.0 - lnJ)
+    return J

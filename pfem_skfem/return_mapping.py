@@ -154,6 +154,31 @@ class ReturnMapping:
 
 
 # -------------------------------------------------------------------------------- return mapping
+def isochoric_be(a, I_start, iterations: int = 4):
+    """b̄ᵉ = a + I·1 with I such that det b̄ᵉ = 1 (Simo & Hughes Sect. 9.3.2), ``a`` = s/μ (n, 4).
+
+    Box 9.1's closed form b̄ᵉ = s/μ + Ī·1 (Ī = tr b̄ᵉ_tr / 3) is not unimodular: the determinant
+    drifts with every plastic step (to det b̄ᵉ ≈ 2 after a plastic strain of 3 in a cutting run),
+    inflating tr b̄ᵉ and hence μ̄ and the stored energy. The spherical part is instead the root of
+    the cubic det(a + I·1) = 1 (plane strain: [(a_xx+I)(a_yy+I) − a_xy²](a_zz+I) = 1), found by a
+    fixed number of Newton steps from Ī (quadratic convergence from a start within ~1e-2: four
+    steps reach round-off). The deviatoric stress s, hence the step's stress and consistent
+    tangent, are unchanged. The numba path (return_mapping_numba) does the same arithmetic.
+    """
+    I = np.array(I_start, dtype=float)
+    for _ in range(iterations):
+        p = a[:, 0] + I
+        q = a[:, 1] + I
+        r = a[:, 3] + I
+        m = p * q - a[:, 2] * a[:, 2]
+        I = I - (m * r - 1.0) / ((p + q) * r + m)
+    out = a.copy()
+    out[:, 0] += I
+    out[:, 1] += I
+    out[:, 3] += I
+    return out
+
+
 def _solve_delta_gamma(norm_tr, mu_bar, eps_n, T, dt, material, rate_dependent, tol, max_iter):
     """Safeguarded Newton for the consistency condition (DESIGN.md §4 step 4), all points at once.
 
@@ -312,7 +337,7 @@ def return_mapping(f, state: MaterialState, T, dt: float, material: "JohnsonCook
     eps_new = state.eps_p + SQRT23 * dgamma
     eps_rate = SQRT23 * dgamma / dt
     # elastic points keep b̄ᵉ_tr bit-for-bit (s/μ + Ī1 would only add round-off)
-    be_new = np.where(plastic[:, None], s / mu + I_bar[:, None] * _ONE4, b_tr)
+    be_new = np.where(plastic[:, None], isochoric_be(s / mu, I_bar), b_tr)
 
     sigma, d_eps_el, d_rate_el, _ = material.flow_stress_derivatives(
         eps_new, eps_rate if rate_dependent else 0.0, T)

@@ -239,10 +239,19 @@ def _finish(plastic, btr, norm_tr, mu_bar, eps_n, J, logJ, dg, sig_jc, dt, prm, 
             s3 = s_out[k, 3] - ret * (s_out[k, 3] / nt)
             s_out[k, 0], s_out[k, 1], s_out[k, 2], s_out[k, 3] = s0, s1, s2, s3
             I_bar = (btr[k, 0] + btr[k, 1] + btr[k, 3]) / 3.0
-            be_out[k, 0] = s0 / mu + I_bar
-            be_out[k, 1] = s1 / mu + I_bar
-            be_out[k, 2] = s2 / mu
-            be_out[k, 3] = s3 / mu + I_bar
+            # unimodular b̄ᵉ: return_mapping.isochoric_be, the same arithmetic in the same order
+            a0, a1, a2, a3 = s0 / mu, s1 / mu, s2 / mu, s3 / mu
+            I = I_bar
+            for _ in range(4):
+                pp = a0 + I
+                qq = a1 + I
+                rr = a3 + I
+                mm = pp * qq - a2 * a2
+                I = I - (mm * rr - 1.0) / ((pp + qq) * rr + mm)
+            be_out[k, 0] = a0 + I
+            be_out[k, 1] = a1 + I
+            be_out[k, 2] = a2
+            be_out[k, 3] = a3 + I
             eps_out[k] = eps_n[k] + SQRT23 * d
             rate = SQRT23 * d / dt
             rate_out[k] = rate

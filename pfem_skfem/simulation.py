@@ -29,6 +29,7 @@ import numpy as np
 
 from . import contact as contact_mod
 from . import explicit, implicit, meshes, output, remesh
+from . import pressure as pressure_ops
 from .boundary import boundary_nodes, boundary_segments, polygon_area
 from .material import MaterialState
 from .problem import Dirichlet, NumericalFailure, Problem, State, ThermalDirichlet
@@ -349,6 +350,12 @@ class CuttingRun:
             raise NumericalFailure(f"remeshing failed: {err}", step=s.step, time=s.t, last_good=s) from err
         e, n = res.element_fields, res.nodal_fields
         self.triangles = np.ascontiguousarray(res.triangles.T)
+        if sc["scheme"]["formulation"] == "mixed":
+            # J of a new element from the pressure field (κ ln J / J = p̄), not from the closest old
+            # element: copied J's accumulate noise remesh after remesh (J from 0.65 to 2.5 after
+            # 0.14 mm of a cut), which the P1/P1-PPP constraint does not see element by element
+            e["J"] = pressure_ops.volume_ratio_from_pressure(n["p"][self.triangles].mean(axis=1),
+                                                            self.material.kappa)
         self.segments = res.segments
         self.x0 = n["x0"]
         self.state = State(

@@ -101,3 +101,13 @@ def test_signed_areas_detect_inversion(distorted):
     flipped = t[:, [0, 2, 1]]
     assert np.all(kinematics.signed_areas(X, t) > 0)
     assert np.all(kinematics.signed_areas(X, flipped) < 0)
+
+
+def test_volume_ratio_from_pressure_inverts_the_constitutive_pressure():
+    from pfem_skfem.pressure import volume_ratio_from_pressure
+    kappa = 167083.0
+    p = np.array([-3000.0, -10.0, 0.0, 5.0, 2500.0])
+    J = volume_ratio_from_pressure(p, kappa)
+    np.testing.assert_allclose(kappa * np.log(J) / J, p, rtol=1e-12, atol=1e-9)
+    with pytest.raises(ValueError, match="beyond"):
+        volume_ratio_from_pressure(np.array([kappa]), kappa)

@@ -204,8 +204,8 @@ def test_perfect_plasticity_plane_strain_compression_saturates():
     norm = np.sqrt(np.einsum("kij,kij->k", tau, tau))
     np.testing.assert_allclose(norm[out.plastic], SQ23 * sy, rtol=1e-10)
     D = tau[-1, 0, 0] - tau[-1, 1, 1]
-    # If s_zz were 0, D = −2σ_y/√3 exactly. Box 9.1 (b̄ᵉ = s/μ + Ī1) lets det b̄ᵉ drift, which
-    # leaves a small s_zz (≈ −2 MPa here); with s deviatoric and ‖s‖ = √(2/3)σ_y,
+    # If s_zz were 0, D = −2σ_y/√3 exactly. Box 9.1's radial return in plane strain leaves a
+    # small s_zz (≈ −2 MPa here, with det b̄ᵉ = 1 kept exactly); with s deviatoric and ‖s‖ = √(2/3)σ_y,
     # D² = (4/3)σ_y² − 3 s_zz² exactly, so D/(−2σ_y/√3) − 1 ≈ −(9/8)(s_zz/σ_y)² ≈ −8e-6.
     szz = tau[-1, 2, 2]
     assert abs(szz) < 5e-3 * sy
@@ -354,3 +354,21 @@ def test_tangent_symmetry():
     skew = np.abs(c - c.transpose(0, 2, 1)).max(axis=(1, 2))
     assert np.all(skew <= 4.0 * r.norm_s_trial[r.plastic])
     assert np.all(skew <= 0.03 * mat.mu)
+
+
+def test_elastic_left_cauchy_green_stays_unimodular():
+    """det b̄ᵉ = 1 after every plastic step (Simo & Hughes 9.3.2): 300 steps of simple shear to
+    γ = 3 with hardening and rate dependence (Box 9.1's closed form drifted to det ≈ 1.1 here)."""
+    g = np.linspace(0.0, 3.0, 301)[1:]
+    F = np.zeros((g.size, 2, 2))
+    F[:, 0, 0] = F[:, 1, 1] = 1.0
+    F[:, 0, 1] = g
+    state = MaterialState.initial(1)
+    F_prev = np.eye(2)
+    for Fk in F:
+        f = (Fk @ np.linalg.inv(F_prev))[None]
+        rm = return_mapping(f, state, 293.0, 1e-6, AISI_4340)
+        state, F_prev = rm.state, Fk
+        b = state.be_bar[0]
+        assert (b[0] * b[1] - b[2] ** 2) * b[3] == pytest.approx(1.0, abs=1e-12)
+    assert state.eps_p[0] > 1.5
