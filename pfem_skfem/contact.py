@@ -136,7 +136,7 @@ class PenaltyResult:
 
 def penalty_contact(x, mass, h, tool: Tool, candidates=None, *, penalty_scale=1.0, mu=0.0,
                     tangential_scale=1.0, x_prev=None, tool_prev: Tool | None = None,
-                    tangential_prev=None):
+                    tangential_prev=None, smoothing=0.0):
     """Penalty contact force and its consistent linearization (implicit scheme, paper Eq. 86).
 
     Normal part, for each node with ``g < 0``::
@@ -193,6 +193,11 @@ def penalty_contact(x, mass, h, tool: Tool, candidates=None, *, penalty_scale=1.
     tangential_prev : ndarray, shape (n,), optional
         Tangential force state at t_n in N (``PenaltyResult.tangential`` of the last converged step);
         zeros by default.
+    smoothing : float
+        Gap width g0 (mm) of a C¹ blend of the penalty kink: P = κ(g0 − g)²/(4 g0) for |g| < g0,
+        −κg below. 0 (default) is the plain penalty. Newton stalls when nodes near g = 0 flip in and
+        out of contact between iterations at a large κ; a blend over g0 ≪ h_min removes the kink
+        (the force at g = 0 is κ g0/4, a slight pre-contact push over g0).
 
     Returns
     -------
@@ -208,17 +213,26 @@ def penalty_contact(x, mass, h, tool: Tool, candidates=None, *, penalty_scale=1.
         raise ValueError("friction (mu > 0) needs x_prev and tool_prev")
     idx = _candidate_indices(candidates, n_nodes)
     g, region, n, _ = tool.closest(x[idx])
-    act = g < 0.0
+    g0 = float(smoothing)
+    act = g < g0
     nodes, g, region, n = idx[act], g[act], region[act], n[act]
     kappa = penalty_scale * np.asarray(mass, dtype=float)[nodes] / h**2
     t = _rot90(n)
-    # Curvature of the contact feature: only the arc is curved (R > 0 there since g < 0 needs r < R).
+    # Curvature of the contact feature: only the arc is curved (r = R + g > 0 for active nodes).
     k = np.where(region == Region.ARC, 1.0 / np.maximum(tool.radius + g, 1e-300), 0.0)
     nn, tt = _outer(n, n), _outer(t, t)
 
-    p = -kappa * g  # normal pressure force magnitude, N (> 0)
+    # normal force magnitude P(g) (N, > 0) and dP/dg: the penalty −κg, or with smoothing g0 > 0
+    # its C¹ blend κ(g0 − g)²/(4 g0) on |g| < g0 (zero at g = g0, −κg and slope −κ at g = −g0)
+    if g0 > 0.0:
+        blend = g > -g0
+        p = np.where(blend, kappa * (g0 - g) ** 2 / (4.0 * g0), -kappa * g)
+        dp = np.where(blend, -kappa * (g0 - g) / (2.0 * g0), -kappa)
+    else:
+        p, dp = -kappa * g, -kappa
     force_nodes = p[:, None] * n
-    blocks = kappa[:, None, None] * nn + (kappa * g * k)[:, None, None] * tt
+    # K = −∂(P n)/∂x = −P' n⊗n − P ∂n/∂x, ∂n/∂x = k t⊗t
+    blocks = (-dp * np.ones_like(kappa))[:, None, None] * nn + (-p * k)[:, None, None] * tt
     tangential = np.zeros(n_nodes)
     stick = np.ones(len(nodes), dtype=bool)
 
@@ -234,7 +248,7 @@ def penalty_contact(x, mass, h, tool: Tool, candidates=None, *, penalty_scale=1.
         fT = np.where(stick, f_trial, limit * sgn)
         nt, tn = _outer(n, t), _outer(t, n)
         K_stick = (kT * (1.0 - k * np.einsum("ij,ij->i", n, dx_rel)))[:, None, None] * tt
-        K_slip = (mu * kappa * sgn)[:, None, None] * tn
+        K_slip = (-mu * dp * sgn)[:, None, None] * tn
         blocks = blocks + np.where(stick[:, None, None], K_stick, K_slip) + (k * fT)[:, None, None] * nt
         force_nodes = force_nodes + fT[:, None] * t
         tangential[nodes] = fT
@@ -684,6 +698,8 @@ class ToolContact:
         self.last = None
         #: time step (s) that sets the implicit penalty κ = scale·m/h²; None: the step being taken
         self.penalty_dt = None
+        #: C¹ smoothing gap of the implicit penalty, mm (:func:`penalty_contact`); 0 = plain
+        self.smoothing = 0.0
 
     def set_candidates(self, candidates):
         """Nodes to test from now on (index array, boolean mask or None = all); call per mesh."""
@@ -738,6 +754,7 @@ class ToolContact:
         # the penalty 4× — that only makes the retried step harder for a node already inside
         h_kappa = self.penalty_dt if self.penalty_dt is not None else dt
         res = penalty_contact(x, mass, h_kappa, self.tool_at(t_new), self.candidates,
+                              smoothing=self.smoothing,
                               penalty_scale=self.penalty_scale, mu=self.mu,
                               tangential_scale=self.tangential_scale, **kw)
         self.last = res

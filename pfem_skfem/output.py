@@ -431,8 +431,10 @@ class ForceLog:
         if resume and self.path.exists():
             lines = self._clean_lines(self.path.read_text())
             if truncate_after is not None:
-                lines = [lines[0]] + [ln for ln in lines[1:]
-                                      if float(ln.split(",", 1)[0]) <= truncate_after]
+                # times are printed to 10 significant digits, which can round a row at t_c up:
+                # compare with the same relative slack
+                limit = truncate_after * (1.0 + 1e-9)
+                lines = [lines[0]] + [ln for ln in lines[1:] if float(ln.split(",", 1)[0]) <= limit]
             _atomic_write_bytes(self.path, "".join(lines).encode())
             self.rows = len(lines) - 1
             if self.rows:

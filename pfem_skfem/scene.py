@@ -94,6 +94,10 @@ SCHEMA: dict[str, dict[str, Key]] = {
         # (tests/test_contact_integration.py); scale 1000 keeps penetrations below 1e-4 h_min.
         "penalty_scale": Key(float, 1000.0, 0.0, None, lo_open=True,
                              doc="implicit penalty κ = scale·m_node/h² (Eq. 86 has scale 1)"),
+        # With the kink of the plain penalty at g = 0, nodes flipping in and out of contact stall
+        # Newton near convergence (a 10 m/s cut at step 220); a C¹ blend over 0.2 h_min cures it.
+        "penalty_smoothing": Key(float, 0.2, 0.0, 1.0,
+                                 doc="C¹ blend width of the implicit penalty kink, as a fraction of h_min"),
     },
     "cut": {
         "depth_mm": Key(float, 0.1, 0.0, None, lo_open=True, doc="depth of cut d"),

@@ -200,6 +200,7 @@ class CuttingRun:
         else:
             self.dt = 1.0 / (sc["implicit"]["steps_per_mm"] * self.V)
             self.contact.penalty_dt = self.dt
+            self.contact.smoothing = sc["tool"]["penalty_smoothing"] * sc["mesh"]["h_min_mm"]
             opts = implicit.NewtonOptions(tol=sc["implicit"]["tolerance"],
                                           max_iterations=sc["implicit"]["max_iterations"],
                                           max_cuts=sc["implicit"]["max_cuts"])
@@ -262,7 +263,10 @@ class CuttingRun:
         try:
             self._advance()
         except NumericalFailure as err:
-            if self.c.travel_since_remesh <= 0.0:
+            # tangling (inverted element, failed Newton) is cured by a fresh mesh; an energy-balance
+            # violation or a NaN means an unstable step, which a new mesh would only hide
+            tangled = "inverted" in str(err) or "Newton failed" in str(err)
+            if self.c.travel_since_remesh <= 0.0 or not tangled:
                 raise
             log.info("step %d failed on a mesh %.2e mm old (%s): remeshing and retrying",
                      self.c.step + 1, self.c.travel_since_remesh, err)
@@ -435,6 +439,9 @@ class CuttingRun:
         np.savez(tmp, meta=np.array(json.dumps(meta)), **arrays)
         tmp.replace(self.out / "checkpoint.npz")
         self.c.next_checkpoint = self.travel + self.scene.data["output"]["checkpoint_every_mm"]
+        if self.travel < self.travel_total * (1 - 1e-12):
+            # a long run reports its progress: summary.json is rewritten at every checkpoint
+            output.write_summary(self.out / "summary.json", self.summary("running"))
 
     def _restore(self, ck: dict):
         meta = json.loads(str(ck["meta"]))

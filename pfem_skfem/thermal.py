@@ -144,7 +144,9 @@ class ImplicitHeat:
             scale_R = max(np.linalg.norm(inertia[free]), np.linalg.norm(KT[free]),
                           np.linalg.norm(f[free]),
                           1e-10 * np.linalg.norm(self.capacity[free] * T_n[free] / dt))
-            if np.linalg.norm(dT) <= self.tol * scale_T and np.linalg.norm(R_new) <= self.tol * scale_R:
+            at_roundoff = np.linalg.norm(dT) <= 64 * np.finfo(float).eps * np.linalg.norm(T)
+            if at_roundoff or (np.linalg.norm(dT) <= self.tol * scale_T
+                               and np.linalg.norm(R_new) <= self.tol * scale_R):
                 return T, it
         raise RuntimeError(f"thermal Newton did not converge in {self.max_iterations} iterations "
                            f"(last |ΔT| = {np.linalg.norm(dT):.3e} K)")
@@ -176,7 +178,9 @@ class ImplicitHeat:
             scale_R = max(np.linalg.norm(inertia[free]), np.linalg.norm(KT[free]),
                           np.linalg.norm(f[free]),
                           1e-10 * np.linalg.norm(cap[free] * T_n[free] / dt))
-            if np.linalg.norm(dT) <= self.tol * scale_T and np.linalg.norm(R_new) <= self.tol * scale_R:
+            at_roundoff = np.linalg.norm(dT) <= 64 * np.finfo(float).eps * np.linalg.norm(T)
+            if at_roundoff or (np.linalg.norm(dT) <= self.tol * scale_T
+                               and np.linalg.norm(R_new) <= self.tol * scale_R):
                 return T, it
         raise RuntimeError(f"thermal Newton did not converge in {self.max_iterations} iterations "
                            f"(last |ΔT| = {np.linalg.norm(dT):.3e} K)")

@@ -81,6 +81,27 @@ def test_penalty_force_and_fd_linearization_frictionless():
     assert rel_err(K_no_curv, K_fd[~flat]) > 1e-3
 
 
+def test_smoothed_penalty_is_c1_and_its_linearization_matches_fd():
+    """C¹ blend over |g| < g0: the plain penalty below −g0, zero force and slope at +g0, and the
+    consistent stiffness (normal and curvature terms) equals finite differences in the blend."""
+    g0 = 4e-4
+    depth = np.array([-3e-4, -1e-4, 1e-4, 2e-4, 3.9e-4, 1e-3, 2e-3, 0.5e-3, 1.5e-4])
+    x, regions = points_in_regions(TOOL, depth)
+    mass = np.full(len(x), MASS)
+    kappa = MASS / H**2
+    res = penalty_contact(x, mass, H, TOOL, smoothing=g0)
+    g = res.gap
+    P = np.linalg.norm(res.force[res.nodes], axis=1)
+    expected = np.where(g > -g0, kappa * (g0 - g) ** 2 / (4 * g0), -kappa * g)
+    np.testing.assert_allclose(P, expected, rtol=1e-12)
+    assert np.all(g < g0)  # every point inside the blend or the tool is active
+    # continuity of value and slope at g = −g0
+    np.testing.assert_allclose(kappa * (2 * g0) ** 2 / (4 * g0), kappa * g0, rtol=1e-15)
+    K_fd = fd_stiffness(lambda y: penalty_contact(y, mass, H, TOOL, smoothing=g0).force, x, res.nodes,
+                        eps=1e-9)
+    assert rel_err(res.blocks, K_fd) < 1e-5
+
+
 @pytest.mark.parametrize("slide", [2e-6, 2e-3], ids=["stick", "slip"])
 def test_penalty_friction_fd_linearization_and_coulomb(slide):
     depth = np.full(9, 1e-3)

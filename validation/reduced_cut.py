@@ -9,8 +9,8 @@ of cut), the area is conserved through every remesh, no particle ends inside the
 
 Usage::
 
-    python validation/reduced_cut.py            # 0.3 mm of travel, both schemes (minutes)
-    python validation/reduced_cut.py --quick    # 0.15 mm (the test suite's setting)
+    python validation/reduced_cut.py            # 0.4 mm of travel, both schemes (minutes)
+    python validation/reduced_cut.py --quick    # 0.2 mm (the test suite's setting)
     python validation/reduced_cut.py --json     # one JSON object with every number
 
 Writes ``validation/results/reduced_cut.{md,csv}`` (unless ``--no-write``) and the runs' output
@@ -28,7 +28,6 @@ HERE = Path(__file__).resolve().parent
 PAPER_TABLE6_10MS = {"implicit": {"Fc_N": 180.2, "Ff_N": 61.3}, "explicit": {"Fc_N": 179.7, "Ff_N": 59.6}}
 
 COARSE = {"mesh": {"spacing_fine_mm": 0.04, "spacing_coarse_mm": 0.2, "h_min_mm": 0.01},
-          "implicit": {"steps_per_mm": 1000.0},
           "output": {"frame_every_mm": 0.05, "plots": False, "checkpoint_every_mm": 1.0}}
 
 
@@ -49,7 +48,7 @@ def run(quick: bool = False, schemes=("explicit", "implicit"), out: str | Path =
     """Run the reduced cut for each scheme; return a dict of the measured numbers."""
     from pfem_skfem.simulation import run_scene
 
-    travel = 0.15 if quick else 0.3
+    travel = 0.2 if quick else 0.4
     results = {"travel_mm": travel, "paper_table6_10ms": PAPER_TABLE6_10MS, "runs": {}}
     for scheme in schemes:
         summary = run_scene(reduced_scene(travel), Path(out) / scheme, scheme=scheme, progress=progress)
@@ -93,7 +92,7 @@ def table(results: dict) -> str:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--quick", action="store_true", help="0.15 mm of travel instead of 0.3")
+    ap.add_argument("--quick", action="store_true", help="0.2 mm of travel instead of 0.4")
     ap.add_argument("--scheme", choices=("both", "explicit", "implicit"), default="both")
     ap.add_argument("--out", default="runs/reduced_cut", help="output folder of the runs")
     ap.add_argument("--json", action="store_true", help="print one JSON object")
