@@ -60,20 +60,25 @@ class StableStep:
     """Stable time-step estimates (s).
 
     ``paper``: Eq. 69, C·l/√(E/ρ) with l the minimum particle (edge) distance.
-    ``element``: C·2/max_e ω_e, the element eigenvalue bound with lumped mass and the dilatational
-    wave speed (P1 plane strain, tangent = elastic moduli).
-    ``used``: the one the integrator takes (min of both unless ``rule == "paper"``).
+    ``element``: C·2/max_e ω_e, the element eigenvalue bound with lumped mass (P1 plane strain,
+    elastic moduli, so the dilatational wave speed): safe by Irons' theorem, but ~3× below the true
+    limit on PFEM meshes, whose slivers have ω_e far above any global mode.
+    ``global``: C·2/ω_max with ω_max the largest eigenfrequency of the assembled elastic stiffness
+    and lumped mass of the whole mesh (Lanczos, a few ms per remesh): the actual stability limit of
+    the elastic central-difference scheme, times C.
+    ``used``: the one the integrator takes (see :func:`stable_time_step`).
     """
 
     paper: float
     element: float
+    global_: float
     used: float
     min_distance: float
     rule: str
 
 
-def _element_max_frequency(x: np.ndarray, t: np.ndarray, lam: float, mu: float, rho: float) -> np.ndarray:
-    """Largest eigenfrequency ω (rad/s) of every P1 element with row-sum lumped mass ρA/3 per node."""
+def _element_matrices(x: np.ndarray, t: np.ndarray, lam: float, mu: float, rho: float):
+    """Elastic P1 element stiffness (ne, 6, 6) and lumped nodal mass ρA/3 (ne,) per element."""
     grads, areas = kinematics.element_gradients(x, t)
     ne = t.shape[0]
     B = np.zeros((ne, 3, 6))
@@ -83,9 +88,33 @@ def _element_max_frequency(x: np.ndarray, t: np.ndarray, lam: float, mu: float, 
     B[:, 2, 1::2] = grads[:, :, 0]
     D = np.array([[lam + 2 * mu, lam, 0.0], [lam, lam + 2 * mu, 0.0], [0.0, 0.0, mu]])
     K = np.einsum("eik,ij,ejl->ekl", B, D, B) * np.abs(areas)[:, None, None]
-    m = rho * np.abs(areas) / 3.0
+    return K, rho * np.abs(areas) / 3.0
+
+
+def _element_max_frequency(x: np.ndarray, t: np.ndarray, lam: float, mu: float, rho: float) -> np.ndarray:
+    """Largest eigenfrequency ω (rad/s) of every P1 element with row-sum lumped mass ρA/3 per node."""
+    K, m = _element_matrices(x, t, lam, mu, rho)
     eig_max = np.linalg.eigvalsh(K / m[:, None, None])[:, -1]
     return np.sqrt(np.maximum(eig_max, 0.0))
+
+
+def _global_max_frequency(x: np.ndarray, t: np.ndarray, lam: float, mu: float, rho: float) -> float:
+    """Largest eigenfrequency ω (rad/s) of the assembled elastic K with lumped mass (free body:
+    supports only lower it, so this bounds the supported mesh from above)."""
+    import scipy.sparse as sp
+
+    K_e, m_e = _element_matrices(x, t, lam, mu, rho)
+    n = x.shape[0]
+    dofs = np.stack([2 * t, 2 * t + 1], axis=2).reshape(-1, 6)
+    rows = np.repeat(dofs, 6, axis=1).ravel()
+    cols = np.tile(dofs, (1, 6)).ravel()
+    K = sp.csr_matrix((K_e.ravel(), (rows, cols)), shape=(2 * n, 2 * n))
+    m = np.zeros(n)
+    np.add.at(m, t, np.repeat(m_e[:, None], 3, axis=1))
+    d = 1.0 / np.sqrt(np.repeat(m, 2))
+    A = sp.diags(d) @ K @ sp.diags(d)
+    lam_max = spla.eigsh(A, k=1, which="LA", tol=1e-6, return_eigenvectors=False)[0]
+    return float(np.sqrt(max(lam_max, 0.0)))
 
 
 def stable_time_step(problem: Problem, x: np.ndarray, cfl: float = 0.8, rule: str = "min") -> StableStep:
@@ -96,13 +125,15 @@ def stable_time_step(problem: Problem, x: np.ndarray, cfl: float = 0.8, rule: st
     cfl
         Safety factor C of Eq. 69, 0 < C ≤ 1 (paper: 0.8).
     rule
-        ``"min"`` (default: the smaller of the paper's and the element estimate), ``"paper"``
-        (Eq. 69 only) or ``"element"``.
+        ``"min"`` (default): the smaller of the paper's Eq. 69 and the global estimate, so never
+        above the true limit; ``"paper"``: Eq. 69 only (can be unstable: it ignores that the
+        dilatational wave is ≈1.16× faster than √(E/ρ) at ν = 0.3); ``"global"``; ``"element"``
+        (the conservative element bound).
     """
     if not 0.0 < cfl <= 1.0:
         raise ValueError(f"cfl must lie in (0, 1], got {cfl}")
-    if rule not in ("min", "paper", "element"):
-        raise ValueError(f"rule must be 'min', 'paper' or 'element', got {rule!r}")
+    if rule not in ("min", "paper", "element", "global"):
+        raise ValueError(f"rule must be 'min', 'paper', 'global' or 'element', got {rule!r}")
     mat = problem.material
     t = problem.triangles
     edges = np.concatenate([t[:, [0, 1]], t[:, [1, 2]], t[:, [2, 0]]])
@@ -110,8 +141,10 @@ def stable_time_step(problem: Problem, x: np.ndarray, cfl: float = 0.8, rule: st
     h_paper = cfl * l_min / np.sqrt(mat.E / mat.density)
     omega = _element_max_frequency(x, t, mat.lame_lambda, mat.mu, mat.density)
     h_elem = cfl * 2.0 / float(omega.max())
-    used = {"min": min(h_paper, h_elem), "paper": h_paper, "element": h_elem}[rule]
-    return StableStep(paper=h_paper, element=h_elem, used=used, min_distance=l_min, rule=rule)
+    h_glob = cfl * 2.0 / _global_max_frequency(x, t, mat.lame_lambda, mat.mu, mat.density)
+    used = {"min": min(h_paper, h_glob), "paper": h_paper, "element": h_elem, "global": h_glob}[rule]
+    return StableStep(paper=h_paper, element=h_elem, global_=h_glob, used=used, min_distance=l_min,
+                      rule=rule)
 
 
 class ExplicitContact(Protocol):

@@ -129,7 +129,8 @@ SCHEMA: dict[str, dict[str, Key]] = {
     },
     "explicit": {
         "cfl": Key(float, 0.8, 0.0, 1.0, lo_open=True, doc="C of Eq. 69"),
-        "time_step_rule": Key(str, "min", choices=("min", "paper", "element"), doc="stable-step rule"),
+        "time_step_rule": Key(str, "min", choices=("min", "paper", "global", "element"),
+                              doc="stable-step rule (min of paper and global estimates by default)"),
     },
     "implicit": {
         "steps_per_mm": Key(float, 2500.0, 0.0, None, lo_open=True, doc="time steps per mm of travel"),

@@ -124,6 +124,7 @@ class CuttingRun:
         self.out = Path(out_dir)
         self.out.mkdir(parents=True, exist_ok=True)
         self.progress = progress
+        self._rescued = False
         sc = scene.data
         self.scheme = sc["scheme"]["name"]
         self.material = scene.material()
@@ -266,12 +267,15 @@ class CuttingRun:
             # tangling (inverted element, failed Newton) is cured by a fresh mesh; an energy-balance
             # violation or a NaN means an unstable step, which a new mesh would only hide
             tangled = "inverted" in str(err) or "Newton failed" in str(err)
-            if self.c.travel_since_remesh <= 0.0 or not tangled:
+            # at most one rescue per remesh interval: a failure again before the next regular
+            # remesh (an unstable explicit step inverts elements on every new mesh) stops the run
+            if self.c.travel_since_remesh <= 0.0 or not tangled or self._rescued:
                 raise
             log.info("step %d failed on a mesh %.2e mm old (%s): remeshing and retrying",
                      self.c.step + 1, self.c.travel_since_remesh, err)
             self.c.rescue_remeshes += 1
             self._remesh()
+            self._rescued = True
             self._advance()
         self._after_step()
 
@@ -302,6 +306,7 @@ class CuttingRun:
     def _after_step(self):
         tic = time.perf_counter()
         remesh_before = self.c.wall["remesh"]
+        remeshes_before = self.c.remeshes
         if self.travel >= self.c.next_frame - 1e-12:
             self._frame()
         # element quality costs a pass over all elements: judged every few explicit steps (an
@@ -309,8 +314,13 @@ class CuttingRun:
         check_quality = self.scheme == "implicit" or self.c.step % 16 == 0
         if self.cadence.due(*((self.state.x.T, self.triangles.T) if check_quality else ())):
             self._remesh()
-        if self.travel >= self.c.next_checkpoint - 1e-12:
-            self._checkpoint()
+        if self.c.remeshes > remeshes_before:
+            self._rescued = False
+            # checkpoints are taken right after a remesh, where every mesh object (integrator,
+            # stable step, factorizations) is built afresh anyway: a resumed run then continues
+            # exactly as the uninterrupted one would have (tests/test_cutting.py)
+            if self.travel >= self.c.next_checkpoint - 1e-12:
+                self._checkpoint()
         self.c.wall["output"] += time.perf_counter() - tic - (self.c.wall["remesh"] - remesh_before)
 
     # ------------------------------------------------------------------ forces
@@ -536,6 +546,7 @@ class CuttingRun:
             out["thermal_iterations_per_step"] = c.thermal_iterations / max(c.implicit_steps, 1)
         else:
             out["stable_step_s"] = {"paper": self.stable.paper, "element": self.stable.element,
+                                    "global": self.stable.global_, "used": self.stable.used,
                                     "rule": self.stable.rule}
         try:
             out["steady"] = self.steady_forces()

@@ -119,14 +119,23 @@ def test_interrupted_run_resumes_to_the_same_result(tmp_path, scheme):
     np.testing.assert_allclose(fb["Fc_N"], fa["Fc_N"], rtol=1e-9, atol=1e-9)
 
 
+class _TooLargeStep(CuttingRun):
+    """A run whose explicit step is 1.5× the global stable limit of every mesh."""
+
+    def _build_mesh_objects(self):
+        super()._build_mesh_objects()
+        self.dt = 1.5 * self.stable.global_ / self.scene.data["explicit"]["cfl"]
+        self.integrator.dt = self.dt
+
+
 def test_numerical_failure_stops_with_the_last_good_state_on_disk(tmp_path):
-    """An explicit step above the stable step (paper's rule at C = 1 on a mesh whose element
-    bound is ~3× smaller) is caught: non-zero exit, cause and step named, last good state saved."""
-    scene = _tiny_scene(travel=0.02, scheme="explicit")
-    scene.data["explicit"].update({"cfl": 1.0, "time_step_rule": "paper"})
-    with pytest.raises(RunFailure, match=r"energy balance|inverted|non-finite"):
-        run_scene(scene, tmp_path / "bad", progress=False)
+    """An explicit step above the stable limit is caught (energy balance, inversion or NaN; one
+    rescue remesh is allowed per interval, then the run stops): cause and step named, non-zero
+    CLI exit, last good state saved."""
     out = tmp_path / "bad"
+    with pytest.raises(RunFailure, match=r"energy balance|inverted|non-finite") as err:
+        _TooLargeStep(_tiny_scene(travel=0.02, scheme="explicit"), out, progress=False).run()
+    assert "step" in str(err.value)
     summary = json.loads((out / "summary.json").read_text())
     assert summary["status"].startswith("failed")
     assert "step" in (out / "FAILED.txt").read_text()

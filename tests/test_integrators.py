@@ -145,7 +145,12 @@ def test_trapezoidal_conserves_energy():
 
 
 def test_explicit_instability_is_detected():
-    """A step 1.5× above the element-based stable step stops with a NumericalFailure."""
+    """A step 1.5× the stable step in use (1.2× the global limit 2/ω_max) stops with a
+    NumericalFailure; 0.95× the limit runs with the energy balanced to 1 %.
+
+    The element bound (Irons) is below the global limit on every mesh (here ×0.5), so "1.5× the
+    element-based step" can be a stable step; the global Lanczos estimate is the actual limit.
+    """
     points, tri = meshes.rectangle(1.0, 1.0, 6, 6, diagonal="crossed")
     bottom = meshes.edge_nodes(points, "bottom")
     prob = Problem(tri, ELASTIC, formulation="irreducible", thermal=False, rate_dependent=False,
@@ -154,12 +159,12 @@ def test_explicit_instability_is_detected():
     s0.v[:, 0] = 100.0 * points[:, 1]
     s0.v[bottom] = 0.0
     est = explicit.stable_time_step(prob, points, cfl=0.8)
-    h_crit_element = est.element / 0.8
+    assert est.element < est.global_ and est.used == pytest.approx(est.global_)
     with pytest.raises(NumericalFailure, match="energy|non-finite|inverted"):
-        for s in explicit.evolve(prob, s0, 1.5 * h_crit_element, 5000):
+        for s in explicit.evolve(prob, s0, 1.5 * est.used, 5000):
             pass
-    # and the same problem at the stable step runs with a tight energy balance
-    for s in explicit.evolve(prob, s0, est.used, 2000, energy_tolerance=1e-3):
+    h_crit = est.global_ / 0.8
+    for s in explicit.evolve(prob, s0, 0.95 * h_crit, 3000, energy_tolerance=1e-2):
         pass
     assert np.all(np.isfinite(s.x))
 

@@ -59,7 +59,7 @@ min_quality = 0.1                 # remesh earlier if an element's shape ratio d
 
 [explicit]
 cfl = 0.8                         # C of Eq. 69, in (0, 1]
-time_step_rule = "min"            # "min" of paper and element estimates, "paper" (Eq. 69) or "element"
+time_step_rule = "min"            # "min" of paper (Eq. 69) and global estimates, "paper", "global" or "element"
 
 [implicit]
 steps_per_mm = 2500               # time steps per mm of tool travel (paper Table 3: 2500)
