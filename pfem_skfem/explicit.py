@@ -399,12 +399,13 @@ class ExplicitIntegrator:
         if self.heat is not None:
             heat_op = self.heat
             if h > heat_op.stable_step:
-                heat_op.step(s.T, self._grads, self._areas, heat, h)       # raises the same error
-            T_new = np.empty(nn)
-            kinematics.explicit_heat_update(self._grads, self._areas, t, heat, p.material.conductivity,
-                                            s.T, h, heat_op.capacity, self._heat_fixed,
-                                            self._heat_fixed_values, self._heat_load, self._heat_cond,
-                                            T_new)
+                T_new = heat_op.step(s.T, self._grads, self._areas, heat, h)   # sub-cycled heat
+            else:
+                T_new = np.empty(nn)
+                kinematics.explicit_heat_update(self._grads, self._areas, t, heat, p.material.conductivity,
+                                                s.T, h, heat_op.capacity, self._heat_fixed,
+                                                self._heat_fixed_values, self._heat_load, self._heat_cond,
+                                                T_new)
         else:
             T_new = s.T
         # energy balance and NaN checks (_check), u_{n+1}

@@ -494,6 +494,30 @@ def _select_removals(x, category, segments, pairs, dist, h_min, tree, boundary_a
     return alive, seg_alive, removed, d_area
 
 
+def _near_segments(x, segs, candidates, d):
+    """Mask of ``candidates`` particles closer than ``d`` to a segment they are not an end of."""
+    out = np.zeros(x.shape[1], dtype=bool)
+    idx = np.flatnonzero(candidates)
+    if idx.size == 0 or segs.shape[1] == 0 or d <= 0.0:
+        return out
+    tree = cKDTree(x[:, idx].T)
+    a, b = x[:, segs[0]], x[:, segs[1]]
+    mid = 0.5 * (a + b)
+    half = 0.5 * np.linalg.norm(b - a, axis=0)
+    hits = tree.query_ball_point(mid.T, half + d)
+    for k, cand in enumerate(hits):
+        if not cand:
+            continue
+        q = x[:, idx[cand]]
+        ab = b[:, k:k + 1] - a[:, k:k + 1]
+        s = np.clip(np.sum((q - a[:, k:k + 1]) * ab, axis=0) / max(np.sum(ab * ab), 1e-300), 0.0, 1.0)
+        dist = np.linalg.norm(q - (a[:, k:k + 1] + s * ab), axis=0)
+        close = idx[np.asarray(cand)[dist < d]]
+        close = close[(close != segs[0, k]) & (close != segs[1, k])]
+        out[close] = True
+    return out
+
+
 def _merge_duplicates(pairs, dist, alive, category):
     """Map coincident live particles onto one survivor. Returns (root index per node, count)."""
     root = np.arange(alive.size)
@@ -529,7 +553,8 @@ def remesh(points: np.ndarray, segments: np.ndarray, element_fields: dict, nodal
            old_triangles: np.ndarray, *, h_min: float = DEFAULT_H_MIN, refine_tol: float = 0.0,
            plastic_power: np.ndarray | None = None, insert_distance: float | None = None,
            remove: bool = True, keep_boundary: bool = False,
-           boundary_angle_tol: float = np.deg2rad(1.0), build_mesh: bool = True,
+           boundary_angle_tol: float = np.deg2rad(1.0), segment_distance: float | None = None,
+           build_mesh: bool = True,
            area_rtol: float = 1e-10, log_level: int = logging.INFO) -> RemeshResult:
     """Remesh a PFEM particle cloud: insert, remove, constrained Delaunay, transfer (DESIGN.md §7).
 
@@ -570,6 +595,9 @@ def remesh(points: np.ndarray, segments: np.ndarray, element_fields: dict, nodal
         A boundary particle may be removed only if its two segments turn by less than this, rad.
         The area changes by the area of the cut-off triangle (≈ ½ ℓ₁ ℓ₂ sin θ), reported as
         ``record.boundary_area_change``.
+    segment_distance : float, optional
+        With ``remove``, interior particles closer than this to a boundary segment are removed
+        (they would form a sliver with it), mm. Default ``h_min / 2``.
     build_mesh : bool
         Build the ``skfem.MeshTri`` (costs a few ms; off for pure geometry loops).
     area_rtol : float
@@ -640,6 +668,15 @@ def remesh(points: np.ndarray, segments: np.ndarray, element_fields: dict, nodal
     else:
         alive, seg_alive = np.ones(n_all, bool), np.ones(segs.shape[1], bool)
         removed, d_area = np.zeros(4, dtype=int), 0.0
+    if remove:
+        # an interior particle close to a boundary *segment* (not to its end nodes) would make a
+        # sliver with it, whose altitude sets the explicit stable step (seen: 4e-5 mm on a
+        # 0.044 mm segment of a machined surface, dt 40× smaller): such particles go too
+        near_seg = _near_segments(x_all, segs[:, seg_alive], alive & (category < 2),
+                                  0.5 * h_min if segment_distance is None else segment_distance)
+        alive[near_seg] = False
+        removed[1] += int(np.count_nonzero(near_seg & (category == 1)))
+        removed[0] += int(np.count_nonzero(near_seg & (category == 0)))
     root, n_merged = _merge_duplicates(pairs, dist, alive, category)
     keep = np.flatnonzero(alive)
     new_of = np.full(n_all, -1, dtype=np.intp)

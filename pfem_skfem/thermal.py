@@ -56,15 +56,21 @@ class ExplicitHeat:
 
     def step(self, T: np.ndarray, grads: np.ndarray, areas: np.ndarray, heat_source: np.ndarray,
              dt: float) -> np.ndarray:
-        """θ_{n+1} = θ_n + h M_L⁻¹ (∫ N r dv − K_θ θ_n); ``grads``/``areas`` on x_{n+1}."""
-        if dt > self.stable_step:
-            raise ValueError(
-                f"dt = {dt:.3e} s exceeds the forward-Euler thermal stable step "
-                f"{self.stable_step:.3e} s of this mesh; reduce dt or use the implicit scheme")
-        load = kinematics.nodal_scalar_load(areas, self.t, heat_source, self.nnodes)
-        load -= kinematics.conduction_product(grads, areas, self.t, self.problem.material.conductivity, T)
-        T_new = T + dt * load / self.capacity
-        T_new[self.fixed] = self.fixed_values
+        """θ_{n+1} = θ_n + h M_L⁻¹ (∫ N r dv − K_θ θ_n); ``grads``/``areas`` on x_{n+1}.
+
+        A step above the forward-Euler limit of the mesh (a near-degenerate element has a tiny
+        diffusion time ℓ²/α) is sub-cycled: ⌈dt/(0.9 h_θ)⌉ heat steps with the same plastic heat,
+        so the mechanical step is never limited by conduction.
+        """
+        n_sub = 1 if dt <= self.stable_step else int(np.ceil(dt / (0.9 * self.stable_step)))
+        h = dt / n_sub
+        source = kinematics.nodal_scalar_load(areas, self.t, heat_source, self.nnodes)
+        k = self.problem.material.conductivity
+        T_new = T
+        for _ in range(n_sub):
+            load = source - kinematics.conduction_product(grads, areas, self.t, k, T_new)
+            T_new = T_new + h * load / self.capacity
+            T_new[self.fixed] = self.fixed_values
         return T_new
 
 

@@ -361,3 +361,26 @@ def test_lagged_pressure_is_unstable():
     # reflections at the far end at most double the imposed 100 mm/s; the dispersive P1 front
     # overshoots by a few tens of %
     assert vmax < 300.0
+
+
+def test_forward_euler_heat_subcycles_above_its_stable_step():
+    """A mechanical step 10× the thermal limit is sub-cycled: identical to ⌈10/0.9⌉ = 12 manual
+    sub-steps, and still on the sine-mode decay (no instability)."""
+    points, tri, mat, left = _rod_heat("x", nx=60, length=1.0)
+    right = meshes.edge_nodes(points, "right")
+    ends = np.concatenate([left, right])
+    prob = Problem(tri, mat, thermal=True, thermal_dirichlet=(ThermalDirichlet(ends, 293.0),))
+    s0 = State.initial(points, tri.shape[0], 293.0)
+    s0.T += 50.0 * np.sin(np.pi * points[:, 0])
+    heat = ExplicitHeat(prob, s0, prob.reference_volumes(s0))
+    from pfem_skfem.kinematics import element_gradients
+    grads, areas = element_gradients(points, tri)
+    zeros = np.zeros(tri.shape[0])
+    big = 10.0 * heat.stable_step
+    T_sub = heat.step(s0.T, grads, areas, zeros, big)
+    T_man = s0.T.copy()
+    for _ in range(12):
+        T_man = heat.step(T_man, grads, areas, zeros, big / 12)
+    np.testing.assert_array_equal(T_sub, T_man)
+    decay = np.exp(-mat.diffusivity * np.pi ** 2 * big)
+    np.testing.assert_allclose(T_sub - 293.0, 50.0 * np.sin(np.pi * points[:, 0]) * decay, atol=0.05)

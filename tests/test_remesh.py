@@ -354,3 +354,17 @@ def test_tutorial_runs_quick(tmp_path):
     assert out.returncode == 0, out.stderr
     assert "max |relative area change|" in out.stdout
     assert len(list(tmp_path.glob("05_*.png"))) == 3
+
+
+def test_interior_particle_near_a_boundary_segment_is_removed():
+    """A particle 1e-3 from the middle of a long boundary segment would make a sliver (altitude
+    1e-3 on a segment of length 1): it is removed; the area stays exact."""
+    from pfem_skfem.remesh import remesh as _remesh
+    pts = np.array([[0.0, 1.0, 1.0, 0.0, 0.5, 0.5], [0.0, 0.0, 1.0, 1.0, 1e-3, 0.5]])
+    segs = np.array([[0, 1, 2, 3], [1, 2, 3, 0]])
+    import triangle as tr
+    t_old = tr.triangulate({"vertices": pts.T, "segments": segs.T}, "pYY")["triangles"].T
+    res = _remesh(pts, segs, {"e": np.zeros(t_old.shape[1])}, {"T": np.arange(6.0)}, t_old, h_min=0.1)
+    assert res.points.shape[1] == 5 and not np.any(np.isclose(res.points[1], 1e-3))
+    from pfem_skfem.boundary import polygon_area
+    assert polygon_area(res.points, res.segments) == pytest.approx(1.0, rel=1e-14)
