@@ -143,19 +143,25 @@ class ImplicitHeat:
             dT = spla.spsolve(A.tocsc(), -R[free])
             T[free] += dT
             # Eqs. 67–68
-            scale_T = max(np.linalg.norm(T_n), 1e-30)
             r_new, _ = heat_source_of(T[self.t].mean(axis=1))
             R_new = (self.capacity * (T - T_n) / dt + K @ T - forms.heat_source(bases, r_new))[free]
-            # the last floor keeps a converged steady state (all terms at round-off) converged
-            scale_R = max(np.linalg.norm(inertia[free]), np.linalg.norm(KT[free]),
-                          np.linalg.norm(f[free]),
-                          1e-10 * np.linalg.norm(self.capacity[free] * T_n[free] / dt))
-            at_roundoff = np.linalg.norm(dT) <= 64 * np.finfo(float).eps * np.linalg.norm(T)
-            if at_roundoff or (np.linalg.norm(dT) <= self.tol * scale_T
-                               and np.linalg.norm(R_new) <= self.tol * scale_R):
+            if self._converged(dT, T, T_n, R_new, (inertia, KT, f), dt):
                 return T, it
         raise RuntimeError(f"thermal Newton did not converge in {self.max_iterations} iterations "
                            f"(last |ΔT| = {np.linalg.norm(dT):.3e} K)")
+
+    def _converged(self, dT, T, T_n, R_new, terms, dt) -> bool:
+        """Eqs. 67–68 on the free nodes: |ΔT| ≤ TOL |θ_n| and |R| ≤ TOL max(|M θ̇|, |K θ|, |f|);
+        a correction at the round-off of T, or a residual below 1e-10 of the capacity term of a
+        steady state (all terms at round-off), also counts as converged."""
+        free = self.free
+        inertia, KT, f = terms
+        scale_R = max(np.linalg.norm(inertia[free]), np.linalg.norm(KT[free]), np.linalg.norm(f[free]),
+                      1e-10 * np.linalg.norm(self.capacity[free] * T_n[free] / dt))
+        if np.linalg.norm(dT) <= 64 * np.finfo(float).eps * np.linalg.norm(T):
+            return True
+        return (np.linalg.norm(dT) <= self.tol * max(np.linalg.norm(T_n), 1e-30)
+                and np.linalg.norm(R_new) <= self.tol * scale_R)
 
     def _solve_numba(self, T_n, x_new, dt, heat_source_of):
         """:meth:`solve` with the compiled kernels: the same residual, matrix and tests."""
@@ -166,7 +172,6 @@ class ImplicitHeat:
         T[self.fixed] = self.fixed_values
         free, order = self.free, pat.order
         cap = self.capacity
-        scale_T = max(np.linalg.norm(T_n), 1e-30)
         r, drdT = heat_source_of(T[t].mean(axis=1))
         for it in range(1, self.max_iterations + 1):
             f = kinematics.nodal_scalar_load(areas, t, r, nn)
@@ -181,12 +186,7 @@ class ImplicitHeat:
             r, drdT = heat_source_of(T[t].mean(axis=1))
             R_new = (cap * (T - T_n) / dt + kinematics.conduction_product(grads, areas, t, k, T)
                      - kinematics.nodal_scalar_load(areas, t, r, nn))[free]
-            scale_R = max(np.linalg.norm(inertia[free]), np.linalg.norm(KT[free]),
-                          np.linalg.norm(f[free]),
-                          1e-10 * np.linalg.norm(cap[free] * T_n[free] / dt))
-            at_roundoff = np.linalg.norm(dT) <= 64 * np.finfo(float).eps * np.linalg.norm(T)
-            if at_roundoff or (np.linalg.norm(dT) <= self.tol * scale_T
-                               and np.linalg.norm(R_new) <= self.tol * scale_R):
+            if self._converged(dT, T, T_n, R_new, (inertia, KT, f), dt):
                 return T, it
         raise RuntimeError(f"thermal Newton did not converge in {self.max_iterations} iterations "
                            f"(last |ΔT| = {np.linalg.norm(dT):.3e} K)")
