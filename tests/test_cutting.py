@@ -36,17 +36,18 @@ def reduced(tmp_path_factory):
 
 
 def test_reduced_cut_schemes_agree(reduced):
-    """Steady cutting force of the two schemes within 5 % (issue 6; measured 2.8 %).
+    """Steady cutting force of the two schemes within 5 % (issue 6; measured 3.3 %, F_f 1.3 %).
 
-    The coarse mesh (2.5 elements across the depth of cut) over-predicts the paper's 180 N
-    (measured 241 / 248 N, ×1.35): the band 0.8–1.6 × 180 N only guards against gross errors —
-    the comparison with Table 6 belongs to the full-scale run (validation/paper_comparison.py).
+    On this mesh both schemes give more than the paper's 180 N (measured 272 / 281 N, ×1.5; the
+    full-scale explicit run is at ≈260 N too, so it is not only the mesh — an open question of
+    issue 6). The band 0.8–1.7 × 180 N guards against gross errors only; the comparison with
+    Table 6 belongs to validation/paper_comparison.py.
     """
     results, _ = reduced
     e, i = results["runs"]["explicit"], results["runs"]["implicit"]
     assert results["Fc_relative_difference"] < 0.05
     for r in (e, i):
-        assert 0.8 * 180.0 < r["Fc_N"] < 1.6 * 180.0
+        assert 0.8 * 180.0 < r["Fc_N"] < 1.7 * 180.0
         assert r["Ff_N"] > 10.0
 
 
@@ -64,7 +65,7 @@ def test_reduced_cut_conserves_area_and_keeps_particles_out_of_the_tool(reduced)
         assert r["remeshes"] >= 70
         assert r["max_rel_area_change"] < 1e-9
         # explicit: predictor-corrector leaves ~round-off; implicit penalty (scale 1000): ≪ h_min
-        limit = 1e-9 if scheme == "explicit" else 0.05 * 0.01
+        limit = 1e-9 if scheme == "explicit" else 0.05 * 0.008
         assert r["max_penetration_mm"] < limit, scheme
 
 

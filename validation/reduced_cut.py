@@ -1,7 +1,8 @@
 """Reduced validation: the paper's 10 m/s case on a coarse mesh and a short cut, both schemes.
 
 DESIGN.md §8 / issue 6 item 6. The reference scene ``validation/scenes/aisi4340_10.toml`` is run
-with a coarser particle cloud (the demo's: 0.04 mm in the cut layer, h_min 0.01 mm) over a short
+with a coarser particle cloud (0.025 mm in the cut layer as in the paper's 787-particle start,
+0.15 mm at the bottom, but h_min 0.008 mm instead of 0.004 so refinement stops earlier) over a short
 tool travel, once explicit and once implicit, and the steady cutting and feed forces are printed
 beside the paper's Table 6 row (10 m/s: F_c 180.2 N implicit / 179.7 N explicit, F_f 61.3 / 59.6 N).
 Also checked: the chip forms (particles lifted above the original surface, chip thickness > depth
@@ -27,7 +28,7 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 PAPER_TABLE6_10MS = {"implicit": {"Fc_N": 180.2, "Ff_N": 61.3}, "explicit": {"Fc_N": 179.7, "Ff_N": 59.6}}
 
-COARSE = {"mesh": {"spacing_fine_mm": 0.04, "spacing_coarse_mm": 0.2, "h_min_mm": 0.01},
+COARSE = {"mesh": {"spacing_fine_mm": 0.025, "spacing_coarse_mm": 0.15, "h_min_mm": 0.008},
           "output": {"frame_every_mm": 0.05, "plots": False, "checkpoint_every_mm": 1.0}}
 
 
