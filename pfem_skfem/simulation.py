@@ -125,6 +125,7 @@ class CuttingRun:
         self.out.mkdir(parents=True, exist_ok=True)
         self.progress = progress
         self._rescued = False
+        self._last_force = (0.0, 0.0)
         sc = scene.data
         self.scheme = sc["scheme"]["name"]
         self.material = scene.material()
@@ -231,8 +232,9 @@ class CuttingRun:
                 bar.update(self.travel - bar.n)
                 now = time.perf_counter()
                 if now - last_post > 0.5:
-                    Fc, Ff = contact_mod.tool_forces(self.state.contact_force)
-                    bar.set_postfix(step=self.c.step, particles=self.state.x.shape[0], Fc=f"{Fc:.1f} N")
+                    # the last force sample (the state right after a remesh carries no contact force)
+                    bar.set_postfix(step=self.c.step, particles=self.state.x.shape[0],
+                                    Fc=f"{self._last_force[0]:.1f} N")
                     last_post = now
         except NumericalFailure as err:
             status = f"failed: {err}"
@@ -332,7 +334,8 @@ class CuttingRun:
         acc[2] += s.dt
         travel = self.V * s.t
         if travel >= self.c.next_force - 1e-12 and acc[2] > 0:
-            self.forces.log(s.t, travel, acc[0] / acc[2], acc[1] / acc[2])
+            self._last_force = (acc[0] / acc[2], acc[1] / acc[2])
+            self.forces.log(s.t, travel, *self._last_force)
             self.c.force_acc = [0.0, 0.0, 0.0]
             self.c.next_force = travel + self.scene.data["output"]["force_every_mm"]
 
