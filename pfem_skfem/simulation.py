@@ -221,7 +221,10 @@ class CuttingRun:
 
         status = "completed"
         tic_total = time.perf_counter()
+        import sys
+        # a terminal gets a live bar; a log file (no tty) a line every 30 s, not every 0.1 s
         bar = tqdm(total=self.travel_total, initial=self.travel, unit="mm", disable=not self.progress,
+                   mininterval=0.2 if sys.stderr.isatty() else 30.0,
                    bar_format="{l_bar}{bar}| {n:.4f}/{total:.3f} mm [{elapsed}<{remaining}{postfix}]")
         try:
             if self.c.step == 0:
