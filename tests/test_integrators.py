@@ -176,6 +176,27 @@ def _rod_heat(formulation_thermal, nx=100, length=1.0):
     return points, tri, mat, left
 
 
+def _forward_euler(prob, s0, points, tri, t_end):
+    """Forward-Euler heat (ExplicitHeat) at 0.9 of its stable step up to ``t_end``, no source."""
+    from pfem_skfem.kinematics import element_gradients
+    grads, areas = element_gradients(points, tri)
+    heat = ExplicitHeat(prob, s0, prob.reference_volumes(s0))
+    n = int(np.ceil(t_end / (0.9 * heat.stable_step)))
+    T, zeros = s0.T.copy(), np.zeros(tri.shape[0])
+    for _ in range(n):
+        T = heat.step(T, grads, areas, zeros, t_end / n)
+    return T
+
+
+def _backward_euler(prob, s0, points, tri, t_end, nsteps):
+    """Backward-Euler heat (ImplicitHeat, Newton to 1e-10) in ``nsteps`` steps, no source."""
+    heat = ImplicitHeat(prob, s0, prob.reference_volumes(s0), tol=1e-10)
+    T, zeros = s0.T.copy(), np.zeros(tri.shape[0])
+    for _ in range(nsteps):
+        T, _ = heat.solve(T, points, t_end / nsteps, lambda Te: (zeros, zeros))
+    return T
+
+
 def test_heat_semi_infinite_step_both_schemes():
     """Surface held at θ₁ from θ₀: (θ − θ₀)/(θ₁ − θ₀) = erfc(x / (2√(αt)))."""
     points, tri, mat, left = _rod_heat("x", nx=100, length=1.0)
@@ -183,27 +204,14 @@ def test_heat_semi_infinite_step_both_schemes():
     prob = Problem(tri, mat, thermal=True, thermal_dirichlet=(ThermalDirichlet(left, T1),))
     s0 = State.initial(points, tri.shape[0], T0)
     s0.T[left] = T1
-    dV0 = prob.reference_volumes(s0)
     alpha = mat.diffusivity
     t_end = 0.2 ** 2 / (4 * alpha)  # diffusion length 2√(αt) = 0.2 mm of the 1 mm rod
     xs = points[:, 0]
     probe = (xs > 0.02) & (xs < 0.5)
     exact = erfc(xs[probe] / (2 * np.sqrt(alpha * t_end)))
-    zeros = np.zeros(tri.shape[0])
-    from pfem_skfem.kinematics import element_gradients
-    grads, areas = element_gradients(points, tri)
-    # forward Euler at 0.9 of its stable step
-    heat = ExplicitHeat(prob, s0, dV0)
-    n = int(np.ceil(t_end / (0.9 * heat.stable_step)))
-    T = s0.T.copy()
-    for _ in range(n):
-        T = heat.step(T, grads, areas, zeros, t_end / n)
+    T = _forward_euler(prob, s0, points, tri, t_end)
     err_fe = np.max(np.abs((T[probe] - T0) / (T1 - T0) - exact))
-    # backward Euler, 100 steps
-    heat_i = ImplicitHeat(prob, s0, dV0, tol=1e-10)
-    T = s0.T.copy()
-    for _ in range(100):
-        T, _ = heat_i.solve(T, points, t_end / 100, lambda Te: (zeros, zeros))
+    T = _backward_euler(prob, s0, points, tri, t_end, 100)
     err_be = np.max(np.abs((T[probe] - T0) / (T1 - T0) - exact))
     # h = 0.01 mm against a 0.2 mm diffusion length: a few % near the surface at most
     assert err_fe < 0.02
@@ -219,24 +227,12 @@ def test_heat_sine_mode_decay_both_schemes():
     prob = Problem(tri, mat, thermal=True, thermal_dirichlet=(ThermalDirichlet(ends, T0),))
     s0 = State.initial(points, tri.shape[0], T0)
     s0.T += A * np.sin(np.pi * points[:, 0])
-    dV0 = prob.reference_volumes(s0)
     t_end = 0.5 / (mat.diffusivity * np.pi ** 2)  # amplitude decays to e^{-1/2}
     exact = T0 + A * np.sin(np.pi * points[:, 0]) * np.exp(-0.5)
-    zeros = np.zeros(tri.shape[0])
-    from pfem_skfem.kinematics import element_gradients
-    grads, areas = element_gradients(points, tri)
-    heat = ExplicitHeat(prob, s0, dV0)
-    n = int(np.ceil(t_end / (0.9 * heat.stable_step)))
-    T = s0.T.copy()
-    for _ in range(n):
-        T = heat.step(T, grads, areas, zeros, t_end / n)
+    T = _forward_euler(prob, s0, points, tri, t_end)
     # spatial error of the lumped P1 mode: (π h)²/12 ≈ 2.3e-4 relative in the decay rate
     assert np.max(np.abs(T - exact)) / A < 2e-3
-    heat_i = ImplicitHeat(prob, s0, dV0, tol=1e-10)
-    T = s0.T.copy()
-    nsteps = 200
-    for _ in range(nsteps):
-        T, _ = heat_i.solve(T, points, t_end / nsteps, lambda Te: (zeros, zeros))
+    T = _backward_euler(prob, s0, points, tri, t_end, 200)
     # backward Euler: decay factor (1 + λh)^(-n) vs e^{-λt}, λt = 1/2 → relative error ≈ λt·λh/2
     assert np.max(np.abs(T - exact)) / A < 3e-3
 
