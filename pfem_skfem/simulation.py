@@ -272,9 +272,11 @@ class CuttingRun:
             # tangling (inverted element, failed Newton) is cured by a fresh mesh; an energy-balance
             # violation or a NaN means an unstable step, which a new mesh would only hide
             tangled = "inverted" in str(err) or "Newton failed" in str(err)
-            # at most one rescue per remesh interval: a failure again before the next regular
-            # remesh (an unstable explicit step inverts elements on every new mesh) stops the run
-            if self.c.travel_since_remesh <= 0.0 or not tangled or self._rescued:
+            # explicit: at most one rescue per remesh interval, since an unstable step inverts
+            # elements on every new mesh; implicit: a rescue whenever the failing mesh has made
+            # progress (a failure on a fresh mesh stops the run, so this cannot loop)
+            once_only = self.scheme == "explicit" and self._rescued
+            if self.c.travel_since_remesh <= 0.0 or not tangled or once_only:
                 raise
             log.info("step %d failed on a mesh %.2e mm old (%s): remeshing and retrying",
                      self.c.step + 1, self.c.travel_since_remesh, err)
