@@ -45,7 +45,9 @@ def row(run_dir: Path) -> dict:
     paper_t = TABLE4.get(speed)
     paper_f = TABLE6.get(speed, {}).get(scheme)
     paper_fields = FIELDS.get(speed)
-    hours = s["wall_time_s"]["total"] / 3600.0
+    wall = s["wall_time_s"]
+    # a run still going (summary from its last checkpoint) has no total yet: sum of the phases
+    hours = wall.get("total", sum(wall.values())) / 3600.0
     out = {"run": str(run_dir), "status": s["status"], "scheme": scheme, "speed_m_s": speed,
            "travel_mm": s["travel_mm"], "steps": s["steps"], "wall_h": hours,
            "Fc_N": s["steady"].get("Fc_N"), "Ff_N": s["steady"].get("Ff_N"),
