@@ -220,7 +220,7 @@ class CuttingRun:
         from tqdm import tqdm
 
         status = "completed"
-        tic_total = time.perf_counter()
+        self._wall_mark = time.perf_counter()
         import sys
         # a terminal gets a live bar; a log file (no tty) a line every 30 s, not every 0.1 s
         bar = tqdm(total=self.travel_total, initial=self.travel, unit="mm", disable=not self.progress,
@@ -249,8 +249,7 @@ class CuttingRun:
             raise
         finally:
             bar.close()
-            self.c.wall.setdefault("total", 0.0)
-            self.c.wall["total"] += time.perf_counter() - tic_total
+            self._account_total()
             self.forces.flush()
             summary = self.summary(status)
             output.write_summary(self.out / "summary.json", summary)
@@ -439,11 +438,19 @@ class CuttingRun:
         self._checkpoint()
         (self.out / "FAILED.txt").write_text(message + "\n")
 
+    def _account_total(self):
+        """Add the wall time since the last call to ``wall["total"]`` (checkpoints carry it, so a
+        resumed run's total covers all its segments)."""
+        now = time.perf_counter()
+        self.c.wall["total"] = self.c.wall.get("total", 0.0) + now - getattr(self, "_wall_mark", now)
+        self._wall_mark = now
+
     def _checkpoint(self):
         """Write ``checkpoint.npz`` atomically (after flushing the force log, so a resume that
         truncates the log at the checkpoint time loses no row before it)."""
         if hasattr(self, "forces"):
             self.forces.flush()
+        self._account_total()
         s = self.state
         arrays = {
             "triangles": self.triangles, "segments": self.segments, "x0": self.x0,

@@ -74,8 +74,11 @@ def test_reduced_cut_outputs(reduced):
     run = out / "implicit"
     summary = json.loads((run / "summary.json").read_text())
     assert summary["status"] == "completed"
+    wall = summary["wall_time_s"]
     for key in ("solve", "contact", "remesh", "output", "total"):
-        assert summary["wall_time_s"][key] >= 0.0
+        assert wall[key] >= 0.0
+    # the phases are disjoint parts of the run: their sum cannot exceed the total
+    assert wall["solve"] + wall["contact"] + wall["remesh"] + wall["output"] <= wall["total"] * 1.001
     forces = output.read_forces(run / "forces.csv")
     assert forces["travel_mm"][-1] == pytest.approx(0.2, rel=1e-6)
     assert np.all(np.diff(forces["time_s"]) > 0)
