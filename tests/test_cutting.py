@@ -154,3 +154,23 @@ def test_cli_bad_scene_exits_2_before_running(tmp_path, capsys):
     assert main(["run", str(bad), "--out", str(tmp_path / "o"), "--no-progress"]) == 2
     assert "[cut] speed_m_s" in capsys.readouterr().err
     assert not (tmp_path / "o").exists()
+
+
+class _InterruptedRun(CuttingRun):
+    """A run whose 30th step is interrupted as by Ctrl-C."""
+
+    def _advance(self):
+        if self.c.step == 30:
+            raise KeyboardInterrupt
+        super()._advance()
+
+
+def test_ctrl_c_leaves_a_resumable_checkpoint(tmp_path):
+    out = tmp_path / "cut"
+    with pytest.raises(KeyboardInterrupt):
+        _InterruptedRun(_tiny_scene(travel=0.02), out, progress=False).run()
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "interrupted" and summary["steps"] == 30
+    resumed = resume_run(out, progress=False)
+    assert resumed["status"] == "completed"
+    assert resumed["travel_mm"] == pytest.approx(0.02, rel=1e-9)
