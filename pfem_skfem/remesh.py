@@ -494,6 +494,21 @@ def _select_removals(x, category, segments, pairs, dist, h_min, tree, boundary_a
     return alive, seg_alive, removed, d_area
 
 
+def _sliver_vertices(x, t, on_boundary, min_altitude):
+    """Interior vertices opposite the longest edge of elements lower than ``min_altitude``."""
+    if min_altitude <= 0.0 or t.shape[1] == 0:
+        return np.zeros(0, dtype=np.intp)
+    e = x[:, t]                                          # (2, 3, nelem)
+    edges = np.stack([e[:, 2] - e[:, 1], e[:, 0] - e[:, 2], e[:, 1] - e[:, 0]])  # opposite vertex k
+    lengths = np.linalg.norm(edges, axis=1)              # (3, nelem)
+    area2 = np.abs(edges[2, 0] * (-edges[1, 1]) - edges[2, 1] * (-edges[1, 0]))
+    longest = np.argmax(lengths, axis=0)
+    altitude = area2 / lengths[longest, np.arange(t.shape[1])]
+    bad = np.flatnonzero(altitude < min_altitude)
+    vert = t[longest[bad], bad]
+    return np.unique(vert[~on_boundary[vert]])
+
+
 def _near_segments(x, segs, candidates, d):
     """Mask of ``candidates`` particles closer than ``d`` to a segment they are not an end of."""
     out = np.zeros(x.shape[1], dtype=bool)
@@ -554,6 +569,7 @@ def remesh(points: np.ndarray, segments: np.ndarray, element_fields: dict, nodal
            plastic_power: np.ndarray | None = None, insert_distance: float | None = None,
            remove: bool = True, keep_boundary: bool = False,
            boundary_angle_tol: float = np.deg2rad(1.0), segment_distance: float | None = None,
+           sliver_altitude: float | None = None,
            build_mesh: bool = True,
            area_rtol: float = 1e-10, log_level: int = logging.INFO) -> RemeshResult:
     """Remesh a PFEM particle cloud: insert, remove, constrained Delaunay, transfer (DESIGN.md §7).
@@ -598,6 +614,10 @@ def remesh(points: np.ndarray, segments: np.ndarray, element_fields: dict, nodal
     segment_distance : float, optional
         With ``remove``, interior particles closer than this to a boundary segment are removed
         (they would form a sliver with it), mm. Default ``h_min / 2``.
+    sliver_altitude : float, optional
+        With ``remove``, an element lower than this (altitude on its longest edge) loses the
+        interior vertex opposite that edge and the cloud is triangulated again, mm. Default
+        ``h_min / 10``.
     build_mesh : bool
         Build the ``skfem.MeshTri`` (costs a few ms; off for pure geometry loops).
     area_rtol : float
@@ -692,6 +712,23 @@ def remesh(points: np.ndarray, segments: np.ndarray, element_fields: dict, nodal
     # 3. constrained Delaunay inside the carried boundary ---------------------------------------
     tac = time.perf_counter()
     t_new, areas, exact = _triangulate(x_new, segs, None, area_rtol)
+    if remove:
+        # slivers: nearly collinear interior particles (e.g. a thin film of material ironed
+        # under the flank) make elements whose altitude, not h_min, sets the explicit stable step
+        # and that break the implicit Newton; the vertex opposite the longest edge goes
+        on_b = np.zeros(keep.size, dtype=bool)
+        on_b[segs.ravel()] = True
+        drop = _sliver_vertices(x_new, t_new, on_b,
+                                0.1 * h_min if sliver_altitude is None else sliver_altitude)
+        if drop.size:
+            cat = category[keep[drop]]
+            removed[0] += int(np.count_nonzero(cat == 0))
+            removed[1] += int(np.count_nonzero(cat == 1))
+            mask = np.ones(keep.size, dtype=bool)
+            mask[drop] = False
+            segs = (np.cumsum(mask) - 1)[segs]      # segments only use boundary particles (kept)
+            keep, x_new = keep[mask], np.ascontiguousarray(x_new[:, mask])
+            t_new, areas, exact = _triangulate(x_new, segs, None, area_rtol)
     used = np.bincount(t_new.ravel(), minlength=keep.size) > 0
     n_orphans = int(keep.size - used.sum())
     if n_orphans:

@@ -368,3 +368,17 @@ def test_interior_particle_near_a_boundary_segment_is_removed():
     assert res.points.shape[1] == 5 and not np.any(np.isclose(res.points[1], 1e-3))
     from pfem_skfem.boundary import polygon_area
     assert polygon_area(res.points, res.segments) == pytest.approx(1.0, rel=1e-14)
+
+
+def test_sliver_vertices_are_the_interior_vertex_opposite_the_longest_edge():
+    """The sliver detection of remesh (altitude on the longest edge < h_min/10): a flat element
+    gives up its interior vertex opposite the longest edge; boundary vertices are never chosen; a
+    fine element is left alone. (In cutting runs such slivers, from particles ironed into a thin
+    film under the flank, cut the explicit step from 1.1e-10 to 1.4e-11 s.)"""
+    from pfem_skfem.remesh import _sliver_vertices
+    x = np.array([[0.0, 1.0, 0.5, 0.3, 0.5], [0.0, 0.0, 0.001, 1.0, -0.001]])
+    t = np.array([[0, 0, 0], [1, 2, 1], [2, 3, 4]])   # (0,1,2) and (0,1,4) flat, (0,2,3) fine
+    assert _sliver_vertices(x, t, np.zeros(5, dtype=bool), 0.01).tolist() == [2, 4]
+    on_b = np.array([True, True, False, False, True])
+    assert _sliver_vertices(x, t, on_b, 0.01).tolist() == [2]   # 4 is a boundary vertex: kept
+    assert _sliver_vertices(x, t, on_b, 1e-4).size == 0         # altitude 1e-3 > 1e-4
