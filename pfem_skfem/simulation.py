@@ -586,4 +586,11 @@ def resume_run(out_dir: str | Path, *, progress: bool = True) -> dict:
         ck = {k: data[k] for k in data.files}
     scheme = json.loads(str(ck["meta"]))["scheme"]
     run = CuttingRun(scene, out, scheme=scheme, progress=progress, _resume=ck)
+    failed = out / "FAILED.txt"
+    if failed.is_file():
+        # the checkpoint of a failed run is its last good state: continue on a fresh mesh of it
+        # (the cure the run itself tries first), rather than repeating the failing step
+        log.info("resuming a failed run (%s): remeshing first", failed.read_text().strip()[:200])
+        run._remesh()
+        failed.unlink()
     return run.run()

@@ -146,6 +146,10 @@ def test_numerical_failure_stops_with_the_last_good_state_on_disk(tmp_path):
     ck = np.load(out / "checkpoint.npz")
     assert np.all(np.isfinite(ck["x"]))
     assert (out / "failure.vtu").is_file()
+    # the last good state is a valid start: resuming (on a fresh mesh of it, at the stable step
+    # the plain driver takes) finishes the cut
+    resumed = resume_run(out, progress=False)
+    assert resumed["status"] == "completed" and not (out / "FAILED.txt").exists()
 
 
 def test_cli_bad_scene_exits_2_before_running(tmp_path, capsys):
