@@ -109,14 +109,36 @@ def internal_force(grads, areas, t, sigma, nnodes):
 
 
 @numba.njit(cache=True)
-def nodal_scalar_load(areas, t, density, nnodes):
-    """∫ N_a s dv for a per-element constant ``density`` s: each vertex takes area·s/3."""
-    out = np.zeros(nnodes)
+def _scalar_load_into(areas, t, density, out):
+    """out = ∫ N_a s dv for a per-element constant s: each vertex takes area·s/3 (out zeroed here)."""
+    out[:] = 0.0
     for e in range(t.shape[0]):
         share = areas[e] * density[e] / 3.0
         for a in range(3):
             out[t[e, a]] += share
+
+
+@numba.njit(cache=True)
+def nodal_scalar_load(areas, t, density, nnodes):
+    """∫ N_a s dv for a per-element constant ``density`` s: each vertex takes area·s/3."""
+    out = np.zeros(nnodes)
+    _scalar_load_into(areas, t, density, out)
     return out
+
+
+@numba.njit(cache=True)
+def _conduction_into(grads, areas, t, conductivity, temperature, out):
+    """out = K_θ θ (out zeroed here); see :func:`conduction_product`."""
+    out[:] = 0.0
+    for e in range(t.shape[0]):
+        gx = 0.0
+        gy = 0.0
+        for a in range(3):
+            gx += temperature[t[e, a]] * grads[e, a, 0]
+            gy += temperature[t[e, a]] * grads[e, a, 1]
+        scale = conductivity * areas[e]
+        for a in range(3):
+            out[t[e, a]] += scale * (grads[e, a, 0] * gx + grads[e, a, 1] * gy)
 
 
 @numba.njit(cache=True)
@@ -127,15 +149,7 @@ def conduction_product(grads, areas, t, conductivity, temperature):
     forward-Euler thermal step (Eq. 75).
     """
     out = np.zeros(temperature.shape[0])
-    for e in range(t.shape[0]):
-        gx = 0.0
-        gy = 0.0
-        for a in range(3):
-            gx += temperature[t[e, a]] * grads[e, a, 0]
-            gy += temperature[t[e, a]] * grads[e, a, 1]
-        scale = conductivity * areas[e]
-        for a in range(3):
-            out[t[e, a]] += scale * (grads[e, a, 0] * gx + grads[e, a, 1] * gy)
+    _conduction_into(grads, areas, t, conductivity, temperature, out)
     return out
 
 
@@ -299,21 +313,8 @@ def explicit_heat_update(grads, areas, t, heat_source, conductivity, T, dt, capa
                          fixed_values, load, cond, T_out):
     """Forward Euler θ_{n+1} = θ_n + h M_L⁻¹ (∫ N r dv − K_θ θ_n) (Eq. 75), in the order of
     :meth:`pfem_skfem.thermal.ExplicitHeat.step` (nodal_scalar_load, then conduction_product)."""
-    load[:] = 0.0
-    cond[:] = 0.0
-    for e in range(t.shape[0]):
-        share = areas[e] * heat_source[e] / 3.0
-        for a in range(3):
-            load[t[e, a]] += share
-    for e in range(t.shape[0]):
-        gx = 0.0
-        gy = 0.0
-        for a in range(3):
-            gx += T[t[e, a]] * grads[e, a, 0]
-            gy += T[t[e, a]] * grads[e, a, 1]
-        scale = conductivity * areas[e]
-        for a in range(3):
-            cond[t[e, a]] += scale * (grads[e, a, 0] * gx + grads[e, a, 1] * gy)
+    _scalar_load_into(areas, t, heat_source, load)
+    _conduction_into(grads, areas, t, conductivity, T, cond)
     for i in range(T.shape[0]):
         T_out[i] = T[i] + dt * (load[i] - cond[i]) / capacity[i]
     for k in range(fixed.shape[0]):
