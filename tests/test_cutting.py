@@ -92,6 +92,25 @@ def test_reduced_cut_outputs(reduced):
         assert name in last.cell_data
 
 
+def test_reduced_cut_tool_work_is_dissipated_plastically(reduced):
+    """Power balance read by ``validation/diagnose_cut.py``: the tool's work rate F_c V goes into
+    plastic dissipation (heat), elastic energy and kinetic energy; in a cut the first dominates
+    (the full-scale 10 m/s runs: 0.88–0.95 of F_c V over 0.35–1 mm). A frame is one step and its
+    plastic power is as noisy as the step's contact force (±30 %), so the mean over the frames is
+    compared, within 0.6–1.3. Catches a heat source or plastic rate off by a factor (η_p, J, Δt)."""
+    _, out = reduced
+    diagnose = _load_validation("diagnose_cut").diagnose
+    for scheme in ("explicit", "implicit"):
+        rows = [r for r in diagnose(out / scheme) if r["travel_mm"] >= 0.05]
+        assert len(rows) >= 3, scheme
+        fc = np.mean([r["Fc_N"] for r in rows])
+        plastic = np.mean([r["plastic_power_N"] for r in rows])
+        assert 0.6 < plastic / fc < 1.3, (scheme, plastic, fc)
+        for r in rows:
+            assert r["ahead_N"] + r["behind_N"] == pytest.approx(r["plastic_power_N"], rel=1e-9)
+            assert r["ahead_N"] > 0.5 * r["plastic_power_N"], (scheme, r)  # the shear zone does most
+
+
 def _tiny_scene(travel=0.012, scheme="implicit"):
     scene = load_scene(demo_scene_path())
     scene.data["cut"]["travel_mm"] = travel

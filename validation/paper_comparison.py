@@ -38,6 +38,16 @@ TABLE6 = {10: {"implicit": (180.2, 61.3), "explicit": (179.7, 59.6)}}
 FIELDS = {1: (1377.0, 686.0, 5e4), 10: (1344.0, 920.0, 7e5)}
 
 
+def wall_seconds(wall: dict) -> float:
+    """Wall time of a run (s): its ``total``, or the sum of the phases if that is larger.
+
+    The phases are timed inside the loop and always carried across a resume; ``total`` of runs
+    started before the resume accounting was fixed misses the segments before a resume, so it
+    can be the smaller of the two."""
+    phases = sum(v for k, v in wall.items() if k != "total")
+    return max(wall.get("total", 0.0), phases)
+
+
 def row(run_dir: Path) -> dict:
     s = json.loads((run_dir / "summary.json").read_text())
     speed = round(s["cutting_speed_m_s"])
@@ -46,15 +56,14 @@ def row(run_dir: Path) -> dict:
     paper_f = TABLE6.get(speed, {}).get(scheme)
     paper_fields = FIELDS.get(speed)
     wall = s["wall_time_s"]
-    # a run still going (summary from its last checkpoint) has no total yet: sum of the phases
-    hours = wall.get("total", sum(wall.values())) / 3600.0
+    hours = wall_seconds(wall) / 3600.0
     out = {"run": str(run_dir), "status": s["status"], "scheme": scheme, "speed_m_s": speed,
            "travel_mm": s["travel_mm"], "steps": s["steps"], "wall_h": hours,
            "Fc_N": s["steady"].get("Fc_N"), "Ff_N": s["steady"].get("Ff_N"),
            "particles": f"{s['particles_start']}→{s['particles_end']}",
            "max_von_mises_MPa": s["max_von_mises_MPa"], "max_temperature_K": s["max_temperature_K"],
            "max_strain_rate_1_s": s["max_strain_rate_1_s"],
-           "newton_per_step": s.get("newton_iterations_per_step")}
+           "newton_per_step": s.get("newton_iterations_per_step"), "wall_s": wall}
     if paper_t:
         i = 0 if scheme == "implicit" else 1
         out["paper_wall_h"] = paper_t[i]
@@ -84,6 +93,47 @@ def table(rows: list[dict]) -> str:
     return "\n".join(lines)
 
 
+def speed_model(explicit: dict, implicit: dict) -> tuple[list[dict], float]:
+    """Table 4 predicted from one explicit and one implicit run at the same speed V₀.
+
+    Per mm of travel, an explicit run takes ``steps(V) = steps(V₀)·V₀/V`` steps (its stable step is
+    set by the mesh, not by the speed), each costing what it cost at V₀ (solve + contact), plus
+    remeshing and output, which are paid per mm; an implicit run takes the same 2500 steps per mm at
+    every speed, so its time per mm is taken as constant. Both assume the mesh (particle count)
+    does not depend on the speed. Returns the rows for the paper's speeds and the crossover speed
+    where the two times are equal.
+    """
+    v0 = explicit["speed_m_s"]
+    if implicit["speed_m_s"] != v0:
+        raise ValueError("the speed model needs an explicit and an implicit run at the same speed")
+    we, wi = explicit["wall_s"], implicit["wall_s"]
+    per_step_e = (we["solve"] + we.get("contact", 0.0)) / explicit["steps"]
+    steps_mm_e0 = explicit["steps"] / explicit["travel_mm"]
+    fixed_mm_e = (we.get("remesh", 0.0) + we.get("output", 0.0)) / explicit["travel_mm"]
+    implicit_mm = wall_seconds(wi) / implicit["travel_mm"]
+    rows = []
+    for v, paper in sorted(TABLE4.items()):
+        steps_e = steps_mm_e0 * v0 / v
+        rows.append({"speed_m_s": v, "implicit_h": implicit_mm / 3600.0,
+                     "explicit_h": (per_step_e * steps_e + fixed_mm_e) / 3600.0,
+                     "explicit_steps": steps_e, "paper": paper})
+    crossover = per_step_e * steps_mm_e0 * v0 / max(implicit_mm - fixed_mm_e, 1e-30)
+    return rows, crossover
+
+
+def speed_table(rows: list[dict], crossover: float) -> str:
+    lines = ["Table 4 (1 mm of travel) predicted from the two runs at the same speed (model in "
+             "`speed_model`; paper in brackets):", "",
+             "| V (m/s) | implicit h (paper) | explicit h (paper) | explicit steps (paper) |",
+             "|---|---|---|---|"]
+    for r in rows:
+        p = r["paper"]
+        lines.append(f"| {r['speed_m_s']} | {r['implicit_h']:.2f} ({p[0]}) | {r['explicit_h']:.2f} "
+                     f"({p[1]}) | {r['explicit_steps']:.0f} ({p[3]}) |")
+    lines += ["", f"Crossover (explicit as fast as implicit): {crossover:.0f} m/s (paper: about 27 m/s)."]
+    return "\n".join(lines)
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("runs", nargs="+", help="output folders of runs (with summary.json)")
@@ -91,6 +141,14 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     rows = [row(Path(r)) for r in args.runs]
     text = table(rows)
+    by_scheme = {}
+    for r in rows:
+        if r["travel_mm"] > 0 and r["steps"] > 0:
+            by_scheme.setdefault((r["speed_m_s"], r["scheme"]), r)
+    for (v, scheme), r in sorted(by_scheme.items()):
+        if scheme == "explicit" and (v, "implicit") in by_scheme:
+            text += "\n\n" + speed_table(*speed_model(r, by_scheme[(v, "implicit")]))
+            break
     print(text)
     if not args.no_write:
         (HERE / "results").mkdir(exist_ok=True)

@@ -1,0 +1,136 @@
+"""Where does a cut's force go? Frame-by-frame diagnostics of a finished (or running) run.
+
+For every VTK frame of a run folder this prints, against the tool travel:
+
+* the cutting force ``F_c`` (mean of ``forces.csv`` over the 0.05 mm before the frame), and
+  the plastic power ``∫ σ_JC ė^p dV`` of the frame divided by the cutting speed, an equivalent
+  force: in a steady cut nearly all of ``F_c V`` is dissipated plastically (heat), so the split
+  of the plastic power by zone says which part of the workpiece pays for the force;
+* that split: *ahead* of the tool centre (primary shear zone and chip) and *at or behind* it
+  (the tip, the flank and the machined surface, where a sharp frictionless tool dissipates
+  nothing);
+* the chip thickness (largest distance from the tool of the particles 0.05–0.15 mm above the
+  original surface) and the length of the rake face in contact;
+* the mean horizontal stress of the uncut layer 0.2–0.4 mm ahead of the tool, a measure of how far
+  the tool's load reaches ahead of the shear zone;
+* the root-mean-square velocity of the bulk (y < H − 2d): elastic waves that no damping removes.
+
+A single frame is one step: its plastic power is as noisy as the step's contact force, so read the
+trend over frames rather than one row. Usage::
+
+    python validation/diagnose_cut.py runs/aisi4340_10_implicit [--write validation/results/x.md]
+"""
+
+from __future__ import annotations
+
+import argparse
+import re
+import sys
+from pathlib import Path
+
+import numpy as np
+
+
+def _frames(run_dir: Path):
+    pvd = (run_dir / "frames" / "frame.pvd").read_text()
+    items = [(float(m.group(1)), m.group(2))
+             for m in re.finditer(r'timestep="([^"]+)"[^>]*file="([^"]+)"', pvd)]
+    return sorted(items)
+
+
+def diagnose(run_dir: str | Path) -> list[dict]:
+    """One dict of diagnostics per frame of ``run_dir`` (see the module docstring)."""
+    import meshio
+
+    from pfem_skfem.output import read_forces
+    from pfem_skfem.scene import parse_scene
+    from pfem_skfem.tool import Region, Tool
+
+    run_dir = Path(run_dir)
+    scene = parse_scene((run_dir / "scene.toml").read_text())
+    sc = scene.data
+    mat = scene.material()
+    L, H = sc["workpiece"]["length_mm"], sc["workpiece"]["height_mm"]
+    d = sc["cut"]["depth_mm"]
+    R = sc["tool"]["radius_mm"]
+    rake = sc["tool"]["rake_angle_deg"]
+    V = scene.speed
+    # the same construction as CuttingRun: the rake face starts start_gap_mm right of the workpiece
+    x_c = L + sc["cut"]["start_gap_mm"] + R * np.cos(np.deg2rad(rake))
+    tool0 = Tool.from_cut(H, d, x_c, rake_angle=rake, flank_angle=sc["tool"]["flank_angle_deg"],
+                          radius=R, speed=V)
+    forces = read_forces(run_dir / "forces.csv")
+    rows = []
+    for t, name in _frames(run_dir):
+        travel = V * t
+        if travel <= 0.0:
+            continue
+        m = meshio.read(run_dir / "frames" / Path(name).name)
+        x = m.points[:, :2]
+        tri = m.cells_dict["triangle"]
+        v = m.point_data["velocity"][:, :2]
+        cf = m.point_data["contact_force"][:, :2]
+        heat = m.cell_data["heat_source"][0]
+        J = m.cell_data["J"][0]
+        sxx = m.cell_data["stress_xx"][0]
+        e1, e2 = x[tri[:, 1]] - x[tri[:, 0]], x[tri[:, 2]] - x[tri[:, 0]]
+        area = 0.5 * np.abs(e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0])
+        centre = x[tri].mean(axis=1)
+        tool = tool0.position(t)
+        xc = tool.centre[0]
+        # plastic power per element, N·mm/s per mm of thickness (heat source = η σ ė / J)
+        power = heat * J / max(mat.eta_p, 1e-30) * area
+        ahead = centre[:, 0] < xc
+        window = (forces["travel_mm"] > travel - 0.05) & (forces["travel_mm"] <= travel)
+        Fc = float(np.mean(forces["Fc_N"][window])) if window.any() else float("nan")
+        Ff = float(np.mean(forces["Ff_N"][window])) if window.any() else float("nan")
+        band = (x[:, 1] > H + 0.05) & (x[:, 1] < H + 0.15)
+        thickness = float(tool.gap(x[band]).max()) if band.any() else float("nan")
+        touching = np.flatnonzero(np.abs(cf).sum(axis=1) > 0.0)
+        rake_len = 0.0
+        if touching.size:
+            _, region, _, _ = tool.closest(x[touching])
+            on_rake = touching[region == Region.RAKE]
+            if on_rake.size:
+                rake_len = float(x[on_rake, 1].max() - (tool.centre[1] + R * np.sin(np.deg2rad(rake))))
+        layer = (centre[:, 0] < xc - R - 0.2) & (centre[:, 0] > xc - R - 0.4) & (centre[:, 1] > H - d)
+        bulk = centre[:, 1] < H - 2 * d
+        v2 = (v[tri] ** 2).sum(axis=2).mean(axis=1)
+        rows.append({
+            "travel_mm": travel, "Fc_N": Fc, "Ff_N": Ff,
+            "plastic_power_N": float(power.sum() / V),
+            "ahead_N": float(power[ahead].sum() / V), "behind_N": float(power[~ahead].sum() / V),
+            "chip_thickness_mm": thickness, "rake_contact_mm": rake_len,
+            "sxx_ahead_MPa": float(np.average(sxx[layer], weights=area[layer])) if layer.any() else float("nan"),
+            "bulk_rms_velocity_m_s": float(np.sqrt(np.average(v2[bulk], weights=area[bulk])) / 1e3)
+            if bulk.any() else float("nan"),
+        })
+    return rows
+
+
+def table(rows: list[dict], title: str) -> str:
+    lines = [f"{title}", "",
+             "| travel mm | F_c N | F_f N | plastic power / V, N | ahead of tool centre | at/behind it | "
+             "chip thickness mm | rake contact mm | σ_xx 0.2–0.4 mm ahead, MPa | bulk rms v, m/s |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        lines.append(f"| {r['travel_mm']:.2f} | {r['Fc_N']:.0f} | {r['Ff_N']:.0f} | {r['plastic_power_N']:.0f} | "
+                     f"{r['ahead_N']:.0f} | {r['behind_N']:.0f} | {r['chip_thickness_mm']:.3f} | "
+                     f"{r['rake_contact_mm']:.3f} | {r['sxx_ahead_MPa']:.0f} | {r['bulk_rms_velocity_m_s']:.2f} |")
+    return "\n".join(lines)
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("run", help="output folder of a run (scene.toml, forces.csv, frames/)")
+    ap.add_argument("--write", help="also write the table to this Markdown file")
+    args = ap.parse_args(argv)
+    text = table(diagnose(args.run), f"Diagnostics of `{Path(args.run).name}`")
+    print(text)
+    if args.write:
+        Path(args.write).write_text(text + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
