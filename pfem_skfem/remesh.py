@@ -239,6 +239,10 @@ class RemeshRecord:
     removing boundary particles on nearly straight stretches (exactly zero when
     ``keep_boundary=True`` or when no boundary particle was removed). ``timings`` splits
     ``wall_time`` into ``insert``, ``remove``, ``triangulate``, ``transfer`` and ``mesh``.
+
+    With an ``obstacle`` (the tool), ``n_boundary_split`` counts the boundary particles added on
+    its surface by :func:`conform_boundary` and ``obstacle_area_removed`` the area of the incoming
+    domain that lay inside the obstacle (never material: it is cut off before ``area_before``).
     """
 
     n_nodes_before: int
@@ -257,6 +261,8 @@ class RemeshRecord:
     min_quality: float
     wall_time: float
     timings: dict = field(default_factory=dict)
+    n_boundary_split: int = 0
+    obstacle_area_removed: float = 0.0
 
     @property
     def area_change(self) -> float:
@@ -564,12 +570,139 @@ def _merge_duplicates(pairs, dist, alive, category):
 # the entry point
 # --------------------------------------------------------------------------------------------------
 
+@dataclass
+class ConformedBoundary:
+    """Result of :func:`conform_boundary`: the cloud with the added boundary particles.
+
+    ``points`` (2, n + k) are the input particles followed by the k added ones; particle
+    ``n + i`` was placed on the segment from ``parents[i, 0]`` to ``parents[i, 1]`` (indices into
+    ``points``, possibly earlier added particles) at the fraction ``weights[i]`` of its length and
+    then moved by ``shift[i]`` (mm) onto the obstacle's surface. ``segments`` is the new
+    oriented boundary, ``area_removed`` (mm²) the area it no longer encloses.
+    """
+
+    points: np.ndarray
+    segments: np.ndarray
+    parents: np.ndarray
+    weights: np.ndarray
+    shift: np.ndarray
+    area_removed: float
+
+    def interpolate(self, field: np.ndarray, shifted: bool = False) -> np.ndarray:
+        """Extend a nodal field of the input particles to the added ones (linear along their
+        segment; ``shifted=True`` adds the move onto the surface, for positions/displacements)."""
+        field = np.asarray(field)
+        n = self.points.shape[1] - self.parents.shape[0]
+        dtype = field.dtype if np.issubdtype(field.dtype, np.inexact) else np.float64
+        out = np.empty((self.points.shape[1],) + field.shape[1:], dtype=dtype)
+        out[:n] = field
+        w = self.weights.reshape((-1,) + (1,) * (field.ndim - 1))
+        for i, (a, b) in enumerate(self.parents):   # in order: parents precede their children
+            out[n + i] = (1.0 - w[i]) * out[a] + w[i] * out[b]
+            if shifted:
+                out[n + i] = out[n + i] + self.shift[i]
+        return out
+
+
+def conform_boundary(points: np.ndarray, segments: np.ndarray, obstacle, h_min: float, *,
+                     tolerance: float | None = None, samples: int = 17,
+                     max_passes: int = 16) -> ConformedBoundary:
+    """Split the boundary segments that cut into a rigid obstacle, so that the boundary wraps it.
+
+    The contact keeps particles out of the tool, but not the straight boundary segments between
+    them: where the material separates at the tool tip (the new surfaces of the chip and of the
+    machined surface are born there), a carried boundary segment is stretched from a particle of
+    the chip to one of the machined surface straight through the tool. The constrained Delaunay
+    triangulation then fills the part of the tool inside the boundary with elements that tie the
+    chip to the workpiece across the tool, and that area grows with the cut (0.026 mm², a quarter
+    of the chip, after 1 mm of the paper's case). This is the boundary refinement at the tool that
+    a boundary-preserving remesh needs: a segment whose interior lies deeper than ``tolerance``
+    inside the obstacle, and that is at least ``2 h_min`` long, gets a new boundary particle at
+    its deepest sample (at least ``h_min`` from both ends), moved onto the obstacle's surface;
+    repeated until no segment qualifies. A segment lying on the surface of a convex obstacle is
+    its chord, inside by ``ℓ²/(8R)`` only, so the splitting stops at lengths below
+    ``√(8 R · tolerance)``, or ``2 h_min``.
+
+    Parameters
+    ----------
+    points : ndarray, shape (2, n)
+        Particle positions, mm.
+    segments : ndarray of int, shape (2, nseg)
+        Oriented boundary segments (domain on the left).
+    obstacle
+        Object with ``closest(points (m, 2)) -> (gap, region, normal, closest point)``, gap < 0
+        inside (a :class:`~pfem_skfem.tool.Tool`).
+    h_min : float
+        Critical distance, mm: added particles are at least this far from both segment ends.
+    tolerance : float, optional
+        Depth inside the obstacle that a segment may reach, mm. Default ``h_min / 50``.
+    samples : int
+        Points per segment at which the depth is evaluated (including its ends).
+    max_passes : int
+        Bound on the bisection passes (each at most halves the qualifying segments).
+
+    Returns
+    -------
+    ConformedBoundary
+    """
+    x = np.asarray(points, dtype=float)
+    segs = np.asarray(segments, dtype=np.intp).copy()
+    tol = h_min / 50.0 if tolerance is None else float(tolerance)
+    area0 = polygon_area(x, segs)
+    new_pts, parents, weights, shifts = [], [], [], []
+    xs = x.T.copy()
+    s = np.linspace(0.0, 1.0, samples)[1:-1]
+    for _ in range(max_passes):
+        A, B = xs[segs[0]], xs[segs[1]]
+        d = B - A
+        length = np.hypot(d[:, 0], d[:, 1])
+        cand = np.flatnonzero(length >= 2.0 * h_min)
+        if cand.size == 0:
+            break
+        P = A[cand, None, :] + s[None, :, None] * d[cand, None, :]          # (c, k, 2)
+        g = obstacle.closest(P.reshape(-1, 2))[0].reshape(P.shape[:2])
+        # only samples that leave h_min to both ends may take the new particle
+        ok = (s[None, :] * length[cand, None] >= h_min) & ((1.0 - s[None, :]) * length[cand, None] >= h_min)
+        g_ok = np.where(ok, g, np.inf)
+        deep = g_ok.min(axis=1) < -tol
+        if not deep.any():
+            break
+        rows = np.flatnonzero(deep)
+        k = np.argmin(g_ok[rows], axis=1)
+        sel = cand[rows]
+        at = P[rows, k]
+        _, _, _, q = obstacle.closest(at)
+        first = xs.shape[0]
+        idx = first + np.arange(sel.size)
+        xs = np.vstack([xs, q])
+        new_pts.append(q)
+        parents.append(segs[:, sel].T.copy())
+        weights.append(s[k])
+        shifts.append(q - at)
+        # (a, b) becomes (a, m) and (m, b): the orientation, hence the domain side, is kept
+        tail = np.vstack([idx, segs[1, sel]])
+        segs[1, sel] = idx
+        segs = np.hstack([segs, tail])
+    if new_pts:
+        parents_arr = np.vstack(parents)
+        weights_arr = np.concatenate(weights)
+        shift_arr = np.vstack(shifts)
+    else:
+        parents_arr = np.zeros((0, 2), dtype=np.intp)
+        weights_arr = np.zeros(0)
+        shift_arr = np.zeros((0, 2))
+    pts = np.ascontiguousarray(xs.T)
+    return ConformedBoundary(points=pts, segments=segs, parents=parents_arr, weights=weights_arr,
+                             shift=shift_arr, area_removed=area0 - polygon_area(pts, segs))
+
+
 def remesh(points: np.ndarray, segments: np.ndarray, element_fields: dict, nodal_fields: dict,
            old_triangles: np.ndarray, *, h_min: float = DEFAULT_H_MIN, refine_tol: float = 0.0,
            plastic_power: np.ndarray | None = None, insert_distance: float | None = None,
            remove: bool = True, keep_boundary: bool = False,
            boundary_angle_tol: float = np.deg2rad(1.0), segment_distance: float | None = None,
            sliver_altitude: float | None = None,
+           obstacle=None, displacement_fields: tuple = (),
            build_mesh: bool = True,
            area_rtol: float = 1e-10, log_level: int = logging.INFO) -> RemeshResult:
     """Remesh a PFEM particle cloud: insert, remove, constrained Delaunay, transfer (DESIGN.md §7).
@@ -618,6 +751,14 @@ def remesh(points: np.ndarray, segments: np.ndarray, element_fields: dict, nodal
         With ``remove``, an element lower than this (altitude on its longest edge) loses the
         interior vertex opposite that edge and the cloud is triangulated again, mm. Default
         ``h_min / 10``.
+    obstacle : optional
+        A rigid body the material must not wrap into (the tool: anything with the ``closest``
+        method of :class:`~pfem_skfem.tool.Tool`). The boundary is first conformed to it by
+        :func:`conform_boundary`; the added boundary particles get the nodal fields interpolated
+        along their segment.
+    displacement_fields : tuple of str
+        Nodal fields that move with the particle (e.g. ``("u",)``): an added boundary particle
+        gets the interpolated value plus its move onto the obstacle's surface.
     build_mesh : bool
         Build the ``skfem.MeshTri`` (costs a few ms; off for pure geometry loops).
     area_rtol : float
@@ -660,6 +801,15 @@ def remesh(points: np.ndarray, segments: np.ndarray, element_fields: dict, nodal
     for name, f in nodal_fields.items():
         if np.shape(f)[0] != n_old:
             raise ValueError(f"nodal field {name!r} has {np.shape(f)[0]} rows, mesh {n_old}")
+    n_split, area_cut = 0, 0.0
+    if obstacle is not None:
+        conf = conform_boundary(x, segs_in, obstacle, h_min)
+        n_split, area_cut = int(conf.parents.shape[0]), float(conf.area_removed)
+        if n_split:
+            nodal_fields = {k: conf.interpolate(v, shifted=k in displacement_fields)
+                            for k, v in nodal_fields.items()}
+            x, segs_in = conf.points, conf.segments
+            n_old = x.shape[1]
     area_before = polygon_area(x, segs_in)
 
     # 1. insertion at old integration points --------------------------------------------------
@@ -776,7 +926,8 @@ def remesh(points: np.ndarray, segments: np.ndarray, element_fields: dict, nodal
         n_merged_duplicates=n_merged, n_orphans=n_orphans, n_nodes=keep.size,
         n_elements=t_new.shape[1], area_before=area_before, area_after=area_after,
         boundary_area_change=d_area, min_quality=float(element_quality(x_new, t_new, areas).min()),
-        wall_time=time.perf_counter() - tic, timings=timings)
+        wall_time=time.perf_counter() - tic, timings=timings, n_boundary_split=n_split,
+        obstacle_area_removed=area_cut)
     LOGGER.log(log_level, record.summary())
     return RemeshResult(mesh=mesh, points=x_new, triangles=t_new, segments=segs_new,
                         element_fields=new_elem, nodal_fields=new_nodal,

@@ -65,6 +65,8 @@ class Counters:
     thermal_iterations: int = 0
     implicit_steps: int = 0
     max_rel_area_change: float = 0.0
+    boundary_splits: int = 0
+    tool_overlap_removed_mm2: float = 0.0
     max_von_mises: float = 0.0
     max_temperature: float = 0.0
     max_strain_rate: float = 0.0
@@ -366,6 +368,7 @@ class CuttingRun:
             res = remesh.remesh(s.x.T, self.segments, ef, nf, self.triangles.T,
                                 h_min=sc["mesh"]["h_min_mm"], refine_tol=sc["mesh"]["refine_tolerance_MPa_s"],
                                 plastic_power=plastic_power, keep_boundary=sc["mesh"]["keep_boundary"],
+                                obstacle=self.tool0.position(s.t), displacement_fields=("u",),
                                 build_mesh=False, log_level=logging.DEBUG)
         except remesh.RemeshError as err:
             raise NumericalFailure(f"remeshing failed: {err}", step=s.step, time=s.t, last_good=s) from err
@@ -389,6 +392,11 @@ class CuttingRun:
         self.c.remeshes += 1
         self.c.inserted += rec.n_inserted
         self.c.removed += rec.n_removed_interior + rec.n_removed_boundary
+        # the area the boundary enclosed inside the tool was never material: it is reported on its
+        # own, and the balance of the remesh proper starts after it has been cut off
+        self.c.boundary_splits += rec.n_boundary_split
+        self.c.tool_overlap_removed_mm2 += rec.obstacle_area_removed
+        area_before = area_before - rec.obstacle_area_removed
         rel = abs(polygon_area(self.state.x.T, self.segments) - area_before) / area_before
         self.c.max_rel_area_change = max(self.c.max_rel_area_change, rel)
         self.cadence.reset()
@@ -549,6 +557,8 @@ class CuttingRun:
             "inserted": c.inserted,
             "removed": c.removed,
             "max_rel_area_change": c.max_rel_area_change,
+            "boundary_particles_added_at_tool": c.boundary_splits,
+            "tool_overlap_removed_mm2": c.tool_overlap_removed_mm2,
             "max_penetration_mm": c.max_penetration,
             "wall_time_s": dict(c.wall),
             "max_von_mises_MPa": c.max_von_mises,
