@@ -570,6 +570,17 @@ def _merge_duplicates(pairs, dist, alive, category):
 # the entry point
 # --------------------------------------------------------------------------------------------------
 
+def _surface_crossing(obstacle, A, d, s_outside, s_inside, iterations=40):
+    """Parameter s in [s_outside, s_inside] (per row) where ``A + s d`` meets the obstacle's
+    surface, by bisection on the sign of the gap (outside at ``s_outside``, inside at ``s_inside``)."""
+    lo, hi = np.array(s_outside, dtype=float), np.array(s_inside, dtype=float)
+    for _ in range(iterations):
+        mid = 0.5 * (lo + hi)
+        out = obstacle.closest(A + mid[:, None] * d)[0] >= 0.0
+        lo, hi = np.where(out, mid, lo), np.where(out, hi, mid)
+    return lo
+
+
 @dataclass
 class ConformedBoundary:
     """Result of :func:`conform_boundary`: the cloud with the added boundary particles.
@@ -617,9 +628,11 @@ def conform_boundary(points: np.ndarray, segments: np.ndarray, obstacle, h_min: 
     chip to the workpiece across the tool, and that area grows with the cut (0.026 mm², a quarter
     of the chip, after 1 mm of the paper's case). This is the boundary refinement at the tool that
     a boundary-preserving remesh needs: a segment whose interior lies deeper than ``tolerance``
-    inside the obstacle, and that is at least ``2 h_min`` long, gets a new boundary particle at
-    its deepest sample (at least ``h_min`` from both ends), moved onto the obstacle's surface;
-    repeated until no segment qualifies. A segment lying on the surface of a convex obstacle is
+    inside the obstacle, and that is at least ``2 h_min`` long, gets a new boundary particle: where
+    it enters or leaves the obstacle (a point of both the segment and the surface, so no material
+    outside the obstacle is cut off), or, once both its ends are on the surface, at its deepest
+    sample moved onto the surface; always at least ``h_min`` from both ends; repeated until no
+    segment qualifies. A segment lying on the surface of a convex obstacle is
     its chord, inside by ``ℓ²/(8R)`` only, so the splitting stops at lengths below
     ``√(8 R · tolerance)``, or ``2 h_min``.
 
@@ -668,16 +681,30 @@ def conform_boundary(points: np.ndarray, segments: np.ndarray, obstacle, h_min: 
         if not deep.any():
             break
         rows = np.flatnonzero(deep)
-        k = np.argmin(g_ok[rows], axis=1)
         sel = cand[rows]
-        at = P[rows, k]
+        L = length[sel]
+        gr = g[rows]
+        # where the segment enters and leaves the obstacle: a new particle there lies on both the
+        # segment and the surface, so the boundary keeps all the material outside the obstacle;
+        # once both ends are on the surface, the deepest point goes onto the surface
+        inside = gr < 0.0
+        i_in = np.argmax(inside, axis=1)
+        i_out = inside.shape[1] - 1 - np.argmax(inside[:, ::-1], axis=1)
+        s_in = _surface_crossing(obstacle, A[sel], d[sel], np.where(i_in > 0, s[i_in - 1], 0.0), s[i_in])
+        s_out = _surface_crossing(obstacle, A[sel], d[sel], np.where(i_out < s.size - 1, s[np.minimum(i_out + 1, s.size - 1)], 1.0), s[i_out])
+        use_in = (s_in * L >= h_min) & ((1.0 - s_in) * L >= h_min)
+        use_out = ~use_in & (s_out * L >= h_min) & ((1.0 - s_out) * L >= h_min)
+        k = np.argmin(g_ok[rows], axis=1)
+        w = np.where(use_in, s_in, np.where(use_out, s_out, s[k]))
+        at = A[sel] + w[:, None] * d[sel]
         _, _, _, q = obstacle.closest(at)
+        q = np.where((use_in | use_out)[:, None], at, q)
         first = xs.shape[0]
         idx = first + np.arange(sel.size)
         xs = np.vstack([xs, q])
         new_pts.append(q)
         parents.append(segs[:, sel].T.copy())
-        weights.append(s[k])
+        weights.append(w)
         shifts.append(q - at)
         # (a, b) becomes (a, m) and (m, b): the orientation, hence the domain side, is kept
         tail = np.vstack([idx, segs[1, sel]])

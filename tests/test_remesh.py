@@ -382,3 +382,118 @@ def test_sliver_vertices_are_the_interior_vertex_opposite_the_longest_edge():
     on_b = np.array([True, True, False, False, True])
     assert _sliver_vertices(x, t, on_b, 0.01).tolist() == [2]   # 4 is a boundary vertex: kept
     assert _sliver_vertices(x, t, on_b, 1e-4).size == 0         # altitude 1e-3 > 1e-4
+
+
+# ---------------------------------------------------------------------- boundary conformed to the tool
+class _Disc:
+    """A rigid disc with the ``closest`` interface of :class:`pfem_skfem.tool.Tool`."""
+
+    def __init__(self, centre, radius):
+        self.centre, self.radius = np.asarray(centre, float), float(radius)
+
+    def closest(self, points):
+        p = np.asarray(points, float)
+        d = p - self.centre
+        r = np.hypot(d[..., 0], d[..., 1])
+        n = d / r[..., None]
+        g = r - self.radius
+        return g, np.zeros(g.shape, int), n, p - g[..., None] * n
+
+
+def _square(n_side=4):
+    """Unit square with n_side boundary segments per edge, counter-clockwise."""
+    s = np.linspace(0.0, 1.0, n_side + 1)[:-1]
+    pts = np.hstack([np.stack([s, 0 * s]), np.stack([1 + 0 * s, s]), np.stack([1 - s, 1 + 0 * s]),
+                     np.stack([0 * s, 1 - s])])
+    m = pts.shape[1]
+    return pts, np.stack([np.arange(m), (np.arange(m) + 1) % m])
+
+
+def test_conform_boundary_wraps_a_disc_cutting_into_an_edge():
+    """A disc centred 0.05 outside the right edge, R = 0.1, cuts a circular segment off the square
+    between two boundary particles 0.25 apart, both outside it (the situation of a tool tip
+    between two particles of a coarse boundary, which the contact keeps out of the tool). After conforming: no segment dips more than the tolerance into the disc,
+    the added particles lie on its circle and keep h_min from their neighbours along the boundary,
+    and the area cut off is the circular segment R² acos(c/R) − c √(R² − c²) to within the
+    polygonal error of chords of length ≥ h_min (here 1.1 %). A chord shorter than 2 h_min is not
+    split, so a segment may dip by its sagitta (2 h_min)²/(8R) = 5e-4 mm, or by the tolerance."""
+    from pfem_skfem.remesh import conform_boundary
+    pts, segs = _square()
+    c, R, h_min = 0.05, 0.1, 0.01
+    disc = _Disc([1.0 + c, 0.375], R)
+    conf = conform_boundary(pts, segs, disc, h_min)
+    k = conf.parents.shape[0]
+    assert k > 3
+    added = conf.points[:, pts.shape[1]:]
+    assert np.allclose(np.hypot(*(added - disc.centre[:, None])), R, atol=1e-12)
+    # no boundary sample deeper than the tolerance (h_min/50) inside the disc
+    A, B = conf.points[:, conf.segments[0]], conf.points[:, conf.segments[1]]
+    s = np.linspace(0, 1, 33)
+    P = A[:, :, None] + s * (B - A)[:, :, None]
+    g = disc.closest(np.moveaxis(P, 0, -1))[0]
+    assert g.min() > -max(h_min / 50, (2 * h_min) ** 2 / (8 * R)) - 1e-15
+    lengths = np.hypot(*(B - A))
+    assert lengths.min() >= h_min * (1 - 1e-9)
+    exact = R**2 * np.arccos(c / R) - c * np.sqrt(R**2 - c**2)
+    assert conf.area_removed == pytest.approx(exact, rel=0.011)
+    assert conf.area_removed < exact                # chords lie inside the disc
+    assert polygon_area(conf.points, conf.segments) == pytest.approx(1.0 - conf.area_removed, abs=1e-15)
+
+
+def test_conform_boundary_interpolates_nodal_fields_along_the_segment():
+    """An added particle takes the linear interpolant of its segment's end values (exact for linear
+    fields at the point of the segment it came from); a displacement-like field also gets the move
+    onto the obstacle, so that x = X + u stays true for it."""
+    from pfem_skfem.remesh import conform_boundary
+    pts, segs = _square()
+    conf = conform_boundary(pts, segs, _Disc([1.05, 0.375], 0.1), 0.01)
+    n = pts.shape[1]
+    f = 2.0 * pts[0] + 3.0 * pts[1]
+    fe = conf.interpolate(f)
+    assert_array_equal(fe[:n], f)
+    a, b = conf.parents.T
+    w = conf.weights
+    # each added particle: the interpolant of its segment's ends (which may be added ones)
+    assert np.allclose(fe[n:], (1 - w) * fe[a] + w * fe[b], rtol=0, atol=1e-14)
+    # first generation (both ends original): the linear field at the point of the segment
+    first = (a < n) & (b < n)
+    assert first.any()
+    origin = conf.points[:, n:] - conf.shift.T                      # points on the old segments
+    assert np.allclose(fe[n:][first], 2.0 * origin[0, first] + 3.0 * origin[1, first], rtol=0, atol=1e-13)
+    u = np.zeros((n, 2))                                            # reference = current positions
+    ue = conf.interpolate(u, shifted=True)
+    assert np.allclose(ue[n:], (1 - w)[:, None] * ue[a] + w[:, None] * ue[b] + conf.shift, atol=1e-15)
+    assert np.allclose(ue[n:][first], conf.shift[first], atol=1e-15)
+
+
+def test_conform_boundary_leaves_a_boundary_clear_of_the_obstacle_unchanged():
+    from pfem_skfem.remesh import conform_boundary
+    pts, segs = _square()
+    conf = conform_boundary(pts, segs, _Disc([1.2, 0.375], 0.1), 0.01)
+    assert conf.parents.shape[0] == 0 and conf.area_removed == 0.0
+    assert_array_equal(conf.segments, segs)
+
+
+def test_remesh_with_the_tool_leaves_no_element_inside_it():
+    """The cut's situation: the tool's tip pokes between two boundary particles of a workpiece's
+    right edge. ``remesh(..., obstacle=tool)`` gives a mesh none of whose elements reaches into the
+    tool (sampled at centroids and edge midpoints), whose area is the incoming one minus the
+    reported overlap, to round-off."""
+    from pfem_skfem.tool import Tool
+    x, t, segs = mesh_polygon(np.array([[0.0, 0.5, 0.5, 0.0], [0.0, 0.0, 0.3, 0.3]]), max_area=2e-4)
+    # the rake face 5 µm inside the right edge, the tip between two edge particles; the particles
+    # it covers are put on its surface, as the contact does
+    tool = Tool.from_cut(0.3, 0.06, 0.5 - 0.005 + 0.01, rake_angle=0.0, flank_angle=5.0, radius=0.01)
+    g, _, _, q = tool.closest(x.T)
+    x = x.copy()
+    x[:, g < 0] = q[g < 0].T
+    area_in = polygon_area(x, segs)
+    res = remesh(x, segs, {"eps_p": np.zeros(t.shape[1])}, {"u": np.zeros((x.shape[1], 2))}, t,
+                 h_min=0.004, obstacle=tool, displacement_fields=("u",))
+    rec = res.record
+    assert rec.n_boundary_split > 0 and rec.obstacle_area_removed > 0.0
+    xn, tn = res.points, res.triangles
+    probes = np.hstack([xn[:, tn].mean(axis=1)] + [0.5 * (xn[:, tn[i]] + xn[:, tn[(i + 1) % 3]]) for i in range(3)])
+    # chords shorter than 2 h_min on the tip arc dip by their sagitta, (2 h_min)²/(8R) = 8e-4 mm
+    assert tool.gap(probes.T).min() > -(2 * 0.004) ** 2 / (8 * 0.01)
+    assert rec.area_after == pytest.approx(area_in - rec.obstacle_area_removed, rel=1e-12)
