@@ -36,19 +36,20 @@ def reduced(tmp_path_factory):
 
 
 def test_reduced_cut_schemes_agree(reduced):
-    """Steady cutting force of the two schemes within 5 % (issue 6; measured 3.3 %, F_f 1.3 %).
+    """Steady cutting force of the two schemes within 5 % (issue 6; measured 0.3 %), and both near
+    the paper's Table 6 row at 10 m/s (180 N / 61 N; measured 186.4 / 187.0 N and 55.4 / 62.9 N).
 
-    On this mesh both schemes give more than the paper's 180 N (measured 272 / 281 N, ×1.5; the
-    full-scale explicit run is at ≈260 N too, so it is not only the mesh — an open question of
-    issue 6). The band 0.8–1.7 × 180 N guards against gross errors only; the comparison with
-    Table 6 belongs to validation/paper_comparison.py.
+    The bands are 0.9–1.15 × 180 N for F_c and 0.75–1.3 × 60 N for F_f: this mesh is coarser than
+    the paper's (h_min 0.008 mm, not 0.004), which raises F_c by a few per cent, and F_f, carried by
+    the tip, depends on its resolution (R/h_min = 3 here). Before the boundary was conformed to the
+    tool, F_c rose with travel and was 272–281 N over this window; these bands reject that.
     """
     results, _ = reduced
     e, i = results["runs"]["explicit"], results["runs"]["implicit"]
     assert results["Fc_relative_difference"] < 0.05
     for r in (e, i):
-        assert 0.8 * 180.0 < r["Fc_N"] < 1.7 * 180.0
-        assert r["Ff_N"] > 10.0
+        assert 0.9 * 180.0 < r["Fc_N"] < 1.15 * 180.0
+        assert 0.75 * 60.0 < r["Ff_N"] < 1.3 * 60.0
 
 
 def test_reduced_cut_forms_a_chip(reduced):
@@ -64,6 +65,11 @@ def test_reduced_cut_conserves_area_and_keeps_particles_out_of_the_tool(reduced)
     for scheme, r in results["runs"].items():
         assert r["remeshes"] >= 70
         assert r["max_rel_area_change"] < 1e-9
+        # the boundary is conformed to the tool at every remesh: what it still cuts off are the
+        # sagittas of chords up to 2 h_min long on the tip arc (measured 3.1e-4 / 1.0e-4 mm²
+        # explicit / implicit), against 0.02 mm² of cut layer and 3e-3 mm² of overlap that had
+        # built up by 0.15 mm of travel before the fix
+        assert r["tool_overlap_removed_mm2"] < 0.05 * 0.1 * 0.2, scheme
         # explicit: predictor-corrector leaves ~round-off; implicit penalty (scale 1000): ≪ h_min
         limit = 1e-9 if scheme == "explicit" else 0.05 * 0.008
         assert r["max_penetration_mm"] < limit, scheme
@@ -197,3 +203,19 @@ def test_ctrl_c_leaves_a_resumable_checkpoint(tmp_path):
     resumed = resume_run(out, progress=False)
     assert resumed["status"] == "completed"
     assert resumed["travel_mm"] == pytest.approx(0.02, rel=1e-9)
+
+
+def test_frictionless_perfectly_plastic_cut_approaches_the_slip_line_force(tmp_path):
+    """Lee & Shaffer's slip-line solution for a sharp frictionless tool of rake 0 on a
+    rigid–perfectly-plastic material: F_c = 2kd (91.5 N for σ_y = 792 MPa, d = 0.1 mm), F_f = 0
+    (``validation/slip_line_cut.py --quick``). On this coarse mesh F_c is steady at 1.24 × 2kd
+    (1.18 on the mesh twice as fine: the spread shear zone does redundant work, and elasticity
+    adds some), F_f is 0.3 N. Bands: 1.0–1.35 × 2kd, halves of the window within 3 %, F_f below
+    3 % of F_c. The mesh that filled the tool tip rose from 1.1 to 2.7 × 2kd over 0.4 mm."""
+    mod = _load_validation("slip_line_cut")
+    results = mod.run(quick=True, out=tmp_path)
+    print("\n" + mod.table(results))
+    r = results["rows"][0]
+    assert 1.0 < r["ratio"] < 1.35
+    assert abs(r["Fc_first_half_N"] - r["Fc_second_half_N"]) < 0.03 * r["Fc_N"]
+    assert abs(r["Ff_N"]) < 0.03 * r["Fc_N"]

@@ -59,6 +59,7 @@ def run(quick: bool = False, schemes=("explicit", "implicit"), out: str | Path =
             "steps": summary["steps"], "remeshes": summary["remeshes"],
             "particles_start": summary["particles_start"], "particles_end": summary["particles_end"],
             "max_rel_area_change": summary["max_rel_area_change"],
+            "tool_overlap_removed_mm2": summary["tool_overlap_removed_mm2"],
             "max_penetration_mm": summary["max_penetration_mm"],
             "chip": summary["chip"], "wall_time_s": summary["wall_time_s"],
             "max_von_mises_MPa": summary["max_von_mises_MPa"],
