@@ -99,6 +99,18 @@ class _TimedContact:
             self.wall["contact"] += time.perf_counter() - tic
 
 
+def chip_thickness(gaps: np.ndarray, max_hole: float) -> float:
+    """Thickness of the chip leg that touches the tool, from the distances to the tool (mm) of the
+    chip particles in a band across it: the largest distance reached from the tool without a
+    hole wider than ``max_hole`` between consecutive distances (a curled chip that has come
+    round crosses the band a second time, farther out, across the eye of the curl)."""
+    g = np.sort(np.asarray(gaps, dtype=float))
+    if g.size == 0:
+        raise ValueError("no chip particles in the band")
+    holes = np.flatnonzero(np.diff(g) > max_hole)
+    return float(g[holes[0]] if holes.size else g[-1])
+
+
 class CuttingRun:
     """One orthogonal-cutting simulation of a :class:`~pfem_skfem.scene.Scene`.
 
@@ -521,9 +533,10 @@ class CuttingRun:
 
         A chip particle is one that started in the cut layer (y₀ > H − d) and now lies more than
         d/4 above the original surface y = H (elastic bulging of the free surface is ~µm). The
-        thickness is measured normal to the rake face, as the largest distance from the tool of the
-        chip particles in the band H + d/2 < y < H + 3d/2 (where the chip has left the shear zone);
-        ``None`` while the chip has not grown that high.
+        thickness is measured from the tool, over the chip particles in the band
+        H + d/2 < y < H + 3d/2 (where the chip has left the shear zone), by
+        :func:`chip_thickness` (a curled chip crosses the band twice: only the leg at the tool
+        counts); ``None`` while the chip has not grown that high.
         """
         d = self.scene.data["cut"]["depth_mm"]
         x = self.state.x
@@ -532,7 +545,7 @@ class CuttingRun:
         thickness = None
         if band.any():
             gap = self.tool0.position(self.state.t).gap(x[band])
-            thickness = float(gap.max())
+            thickness = chip_thickness(gap, 2.0 * self.scene.data["mesh"]["spacing_fine_mm"])
         return {"particles_lifted": int(lifted.sum()), "thickness_mm": thickness,
                 "max_height_mm": float(x[:, 1].max()), "depth_of_cut_mm": d}
 

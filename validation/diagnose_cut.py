@@ -9,8 +9,9 @@ For every VTK frame of a run folder this prints, against the tool travel:
 * that split: *ahead* of the tool centre (primary shear zone and chip) and *at or behind* it
   (the tip, the flank and the machined surface, where a sharp frictionless tool dissipates
   nothing);
-* the chip thickness (largest distance from the tool of the particles 0.05–0.15 mm above the
-  original surface) and the length of the rake face in contact;
+* the chip thickness (distance from the tool across the chip leg at the tool, 0.05–0.15 mm above
+  the original surface; :func:`pfem_skfem.simulation.chip_thickness`) and the length of the rake
+  face in contact (highest rake contact above the rake's tangent point);
 * the mean horizontal stress of the uncut layer 0.2–0.4 mm ahead of the tool, a measure of how far
   the tool's load reaches ahead of the shear zone;
 * the root-mean-square velocity of the bulk (y < H − 2d): elastic waves that no damping removes.
@@ -44,6 +45,7 @@ def diagnose(run_dir: str | Path) -> list[dict]:
 
     from pfem_skfem.output import read_forces
     from pfem_skfem.scene import parse_scene
+    from pfem_skfem.simulation import chip_thickness
     from pfem_skfem.tool import Region, Tool
 
     run_dir = Path(run_dir)
@@ -85,7 +87,8 @@ def diagnose(run_dir: str | Path) -> list[dict]:
         Fc = float(np.mean(forces["Fc_N"][window])) if window.any() else float("nan")
         Ff = float(np.mean(forces["Ff_N"][window])) if window.any() else float("nan")
         band = (x[:, 1] > H + 0.05) & (x[:, 1] < H + 0.15)
-        thickness = float(tool.gap(x[band]).max()) if band.any() else float("nan")
+        thickness = (chip_thickness(tool.gap(x[band]), 2.0 * sc["mesh"]["spacing_fine_mm"])
+                     if band.any() else float("nan"))
         touching = np.flatnonzero(np.abs(cf).sum(axis=1) > 0.0)
         rake_len = 0.0
         if touching.size:

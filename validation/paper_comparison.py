@@ -31,9 +31,19 @@ TABLE4 = {1: (0.96, 37.47, 2500, 2199931), 3: (0.88, 11.80, 2500, 754218),
           10: (0.87, 3.53, 2500, 230956), 13: (0.88, 2.73, 2500, 176825),
           15: (0.87, 2.18, 2500, 145634), 17: (0.89, 2.11, 2500, 128194),
           20: (0.97, 1.70, 2500, 110751)}
-#: Table 6: steady cutting / feed force (N), implicit and explicit, per speed (m/s); only the
-#: 10 m/s row is quoted in DESIGN.md, other rows are left for the reader to fill from the paper
-TABLE6 = {10: {"implicit": (180.2, 61.3), "explicit": (179.7, 59.6)}}
+#: Table 5 (0.5 mm of travel): computing time (h) and steps, implicit / explicit, per speed (m/s)
+TABLE5 = {20: (0.43, 0.57, 1250, 49415), 23: (0.42, 0.51, 1250, 45725), 25: (0.46, 0.50, 1250, 43456),
+          26: (0.43, 0.43, 1250, 39278), 27: (0.45, 0.41, 1250, 38348)}
+#: Table 6: steady cutting / feed force (N), implicit and explicit, per speed (m/s)
+TABLE6 = {1: {"implicit": (195.5, 45.4), "explicit": (192.0, 45.2)},
+          3: {"implicit": (181.9, 55.1), "explicit": (180.4, 53.9)},
+          5: {"implicit": (180.0, 58.7), "explicit": (179.2, 57.1)},
+          7: {"implicit": (179.8, 60.2), "explicit": (179.2, 58.5)},
+          10: {"implicit": (180.2, 61.3), "explicit": (179.7, 59.6)},
+          13: {"implicit": (180.6, 61.7), "explicit": (180.2, 60.1)},
+          15: {"implicit": (180.7, 62.0), "explicit": (180.4, 60.2)},
+          17: {"implicit": (180.1, 62.3), "explicit": (180.7, 60.4)},
+          20: {"implicit": (181.2, 62.3), "explicit": (180.9, 60.7)}}
 #: field maxima quoted in DESIGN.md §8: von Mises (MPa), temperature (K), strain rate (1/s)
 FIELDS = {1: (1377.0, 686.0, 5e4), 10: (1344.0, 920.0, 7e5)}
 
@@ -52,7 +62,8 @@ def row(run_dir: Path) -> dict:
     s = json.loads((run_dir / "summary.json").read_text())
     speed = round(s["cutting_speed_m_s"])
     scheme = s["scheme"]
-    paper_t = TABLE4.get(speed)
+    # runs of 0.5 mm at 20 m/s and above are the paper's Table 5, longer ones Table 4
+    paper_t = TABLE5.get(speed) if s["travel_mm"] <= 0.5 + 1e-9 and speed in TABLE5 else TABLE4.get(speed)
     paper_f = TABLE6.get(speed, {}).get(scheme)
     paper_fields = FIELDS.get(speed)
     wall = s["wall_time_s"]
@@ -134,6 +145,33 @@ def speed_table(rows: list[dict], crossover: float) -> str:
     return "\n".join(lines)
 
 
+def travel_table(rows: list[dict], bin_mm: float = 0.1) -> str:
+    """Mean F_c / F_f (N) of each run per ``bin_mm`` of travel, from its ``forces.csv``: shows
+    whether and where the forces reach their steady state."""
+    import numpy as np
+
+    from pfem_skfem.output import read_forces
+
+    series = []
+    for r in rows:
+        f = read_forces(Path(r["run"]) / "forces.csv")
+        series.append((r, f))
+    top = max(float(f["travel_mm"].max()) for _, f in series if f["travel_mm"].size) if series else 0.0
+    edges = np.arange(0.0, top + 1e-9, bin_mm)
+    if edges.size < 2:
+        return ""
+    head = " | ".join(f"{a:.1f}–{b:.1f}" for a, b in zip(edges[:-1], edges[1:]))
+    lines = [f"Mean F_c / F_f (N) per {bin_mm} mm of travel:", "",
+             f"| run | {head} |", "|---|" + "---|" * (edges.size - 1)]
+    for r, f in series:
+        cells = []
+        for a, b in zip(edges[:-1], edges[1:]):
+            m = (f["travel_mm"] > a) & (f["travel_mm"] <= b)
+            cells.append(f"{f['Fc_N'][m].mean():.0f} / {f['Ff_N'][m].mean():.0f}" if m.any() else "–")
+        lines.append(f"| {r['scheme']} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("runs", nargs="+", help="output folders of runs (with summary.json)")
@@ -141,6 +179,9 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     rows = [row(Path(r)) for r in args.runs]
     text = table(rows)
+    per_travel = travel_table(rows)
+    if per_travel:
+        text += "\n\n" + per_travel
     by_scheme = {}
     for r in rows:
         if r["travel_mm"] > 0 and r["steps"] > 0:
