@@ -178,13 +178,16 @@ class ExplicitIntegrator:
 
     def __init__(self, problem: Problem, state: State, dt: float, *, contact: ExplicitContact | None = None,
                  energy_tolerance: float = 0.05, lagged_pressure: bool = False, fast: bool = True,
-                 parallel: bool = False):
+                 parallel: bool = False, energy_scale_floor: float = 0.0):
         if not dt > 0.0:
             raise ValueError(f"dt must be > 0, got {dt}")
         self.problem = problem
         self.dt = float(dt)
         self.contact = contact
         self.energy_tolerance = energy_tolerance
+        if not energy_scale_floor >= 0.0:
+            raise ValueError(f"energy_scale_floor must be >= 0 mJ, got {energy_scale_floor}")
+        self.energy_scale_floor = float(energy_scale_floor)
         self.lagged_pressure = lagged_pressure
         self.fast = bool(fast)
         self.parallel = bool(parallel)
@@ -455,6 +458,11 @@ class ExplicitIntegrator:
     def _energy_check(self, s: State, ke: float, contact_force: np.ndarray):
         """Belytschko's energy balance |ΔKE + W_int − W_ext| ≤ tol · max energy term, for state ``s``.
 
+        The balance is kept per mesh (a remesh's transfer does not conserve energy), but Belytschko
+        judges it against the energies accumulated since the start of the run: a caller that
+        rebuilds the integrator at each remesh passes those as ``energy_scale_floor`` (mJ), or the
+        first steps on a new mesh, whose own work is tiny, are judged against almost nothing.
+
         It runs one step late, when the contact force at t_n (found while predicting t_{n+1}) is
         known: the kinetic energy uses v_n + h/2·a_corr,n, the velocity that includes the impulse
         acting at t_n, and the contact force enters the work like every other force at a step,
@@ -465,7 +473,7 @@ class ExplicitIntegrator:
             self.w_contact += 0.5 * float(np.sum((self._fc_prev + contact_force) * self._dx_prev))
         w_ext = self.w_ext + self.w_contact
         imbalance = abs(ke - self._ke0 + self.w_int - w_ext)
-        scale = max(ke, abs(self.w_int), abs(w_ext), self._ke0)
+        scale = max(ke, abs(self.w_int), abs(w_ext), self._ke0, self.energy_scale_floor)
         self._steps_on_mesh += 1
         # A node hitting the tool gets the impulse at t_n while its force only starts to work over
         # [t_n, t_{n+1}], booked at the next check: the balance is off by that node's new kinetic

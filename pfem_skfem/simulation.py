@@ -66,6 +66,7 @@ class Counters:
     implicit_steps: int = 0
     max_rel_area_change: float = 0.0
     boundary_splits: int = 0
+    tool_work_mJ: float = 0.0
     tool_overlap_removed_mm2: float = 0.0
     max_von_mises: float = 0.0
     max_temperature: float = 0.0
@@ -212,7 +213,10 @@ class CuttingRun:
                                             rule=sc["explicit"]["time_step_rule"])
             self.dt = est.used
             self.stable = est
-            self.integrator = explicit.ExplicitIntegrator(self.problem, self.state, self.dt, contact=timed)
+            # Belytschko's balance is judged against the energy of the whole run (the tool's work
+            # so far), not against the few steps of work on this mesh
+            self.integrator = explicit.ExplicitIntegrator(self.problem, self.state, self.dt, contact=timed,
+                                                          energy_scale_floor=self.c.tool_work_mJ)
         else:
             self.dt = 1.0 / (sc["implicit"]["steps_per_mm"] * self.V)
             self.contact.penalty_dt = self.dt
@@ -346,6 +350,8 @@ class CuttingRun:
     # ------------------------------------------------------------------ forces
     def _sample_force(self, s: State):
         Fc, Ff = contact_mod.tool_forces(s.contact_force)
+        # work of the tool on the workpiece, N·mm = mJ per mm of thickness (it moves along −x)
+        self.c.tool_work_mJ += Fc * self.V * s.dt
         acc = self.c.force_acc
         acc[0] += Fc * s.dt
         acc[1] += Ff * s.dt

@@ -219,3 +219,18 @@ def test_frictionless_perfectly_plastic_cut_approaches_the_slip_line_force(tmp_p
     assert 1.0 < r["ratio"] < 1.35
     assert abs(r["Fc_first_half_N"] - r["Fc_second_half_N"]) < 0.03 * r["Fc_N"]
     assert abs(r["Ff_N"]) < 0.03 * r["Fc_N"]
+
+
+def test_chip_thickness_counts_the_leg_at_the_tool_only():
+    """A curled chip crosses the measuring band twice: a leg 0.12 mm thick at the tool and, past
+    the eye of the curl, its tip 0.3–0.4 mm out. Only the first leg counts; without a hole wider
+    than max_hole the whole extent does."""
+    from pfem_skfem.simulation import chip_thickness
+    leg = np.linspace(0.0, 0.12, 25)          # particles every 0.005 mm across the leg
+    tip = np.linspace(0.30, 0.40, 21)
+    rng = np.random.default_rng(3)
+    gaps = rng.permutation(np.concatenate([leg, tip]))
+    assert chip_thickness(gaps, max_hole=0.05) == pytest.approx(0.12, abs=1e-15)
+    assert chip_thickness(gaps, max_hole=0.5) == pytest.approx(0.40, abs=1e-15)
+    with pytest.raises(ValueError):
+        chip_thickness(np.zeros(0), 0.05)

@@ -169,6 +169,33 @@ def test_explicit_instability_is_detected():
     assert np.all(np.isfinite(s.x))
 
 
+def test_explicit_energy_scale_floor_still_catches_an_instability():
+    """The cutting driver judges each mesh's energy balance against the tool's work of the whole
+    run (``energy_scale_floor``), as Belytschko's check does. An unstable step grows the imbalance
+    exponentially, so it is still caught with a floor 1000× the initial kinetic energy, only some
+    steps later; a negative floor is refused."""
+    points, tri = meshes.rectangle(1.0, 1.0, 6, 6, diagonal="crossed")
+    bottom = meshes.edge_nodes(points, "bottom")
+    prob = Problem(tri, ELASTIC, formulation="irreducible", thermal=False, rate_dependent=False,
+                   dirichlet=(Dirichlet(np.repeat(bottom, 2), np.tile([0, 1], bottom.size)),))
+    s0 = State.initial(points, tri.shape[0], 293.0)
+    s0.v[:, 0] = 100.0 * points[:, 1]
+    s0.v[bottom] = 0.0
+    est = explicit.stable_time_step(prob, points, cfl=0.8)
+    ke0 = explicit.ExplicitIntegrator(prob, s0, est.used).kinetic_energy(s0.v)
+    stepped = {}
+    for floor in (0.0, 1000.0 * ke0):
+        stepper = explicit.ExplicitIntegrator(prob, s0, 1.5 * est.used, energy_scale_floor=floor)
+        s, n = s0, 0
+        with pytest.raises(NumericalFailure, match="energy|non-finite|inverted"):
+            for n in range(1, 5001):
+                s = stepper.step(s)
+        stepped[floor] = n
+    assert stepped[0.0] <= stepped[1000.0 * ke0] < 5000
+    with pytest.raises(ValueError, match="energy_scale_floor"):
+        explicit.ExplicitIntegrator(prob, s0, est.used, energy_scale_floor=-1.0)
+
+
 def _rod_heat(formulation_thermal, nx=100, length=1.0):
     points, tri = meshes.rectangle(length, length / nx * 2, nx, 2, diagonal="alternate")
     mat = AISI_4340
