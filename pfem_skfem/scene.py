@@ -95,8 +95,11 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "penalty_scale": Key(float, 1000.0, 0.0, None, lo_open=True,
                              doc="implicit penalty κ = scale·m_node/h² (Eq. 86 has scale 1)"),
         # With the kink of the plain penalty at g = 0, nodes flipping in and out of contact stall
-        # Newton near convergence (a 10 m/s cut at step 220); a C¹ blend over 0.2 h_min cures it.
-        "penalty_smoothing": Key(float, 0.2, 0.0, 1.0,
+        # Newton near convergence (a 10 m/s cut at step 220); a C¹ blend cures it. The blend pushes
+        # from g = +g0 on, i.e. it enlarges the tool by up to g0: over 0.2 h_min that raised the
+        # feed force of the reduced cut by 10 % (62.9 N against 55.4 N explicit); over 0.05 h_min
+        # F_f is 57.3 N, with the same 5.1 Newton iterations per step.
+        "penalty_smoothing": Key(float, 0.05, 0.0, 1.0,
                                  doc="C¹ blend width of the implicit penalty kink, as a fraction of h_min"),
     },
     "cut": {
