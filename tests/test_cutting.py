@@ -36,8 +36,8 @@ def reduced(tmp_path_factory):
 
 
 def test_reduced_cut_schemes_agree(reduced):
-    """Steady cutting force of the two schemes within 5 % (issue 6; measured 0.3 %), and both near
-    the paper's Table 6 row at 10 m/s (180 N / 61 N; measured 186.4 / 187.0 N and 55.4 / 62.9 N).
+    """Steady cutting force of the two schemes within 5 % (issue 6; measured 0.4 %), and both near
+    the paper's Table 6 row at 10 m/s (180 N / 61 N; measured 186.4 / 185.7 N and 55.4 / 57.3 N).
 
     The bands are 0.9–1.15 × 180 N for F_c and 0.75–1.3 × 60 N for F_f: this mesh is coarser than
     the paper's (h_min 0.008 mm, not 0.004), which raises F_c by a few per cent, and F_f, carried by
@@ -66,7 +66,7 @@ def test_reduced_cut_conserves_area_and_keeps_particles_out_of_the_tool(reduced)
         assert r["remeshes"] >= 70
         assert r["max_rel_area_change"] < 1e-9
         # the boundary is conformed to the tool at every remesh: what it still cuts off are the
-        # sagittas of chords up to 2 h_min long on the tip arc (measured 3.1e-4 / 1.0e-4 mm²
+        # sagittas of chords up to 2 h_min long on the tip arc (measured 3.1e-4 / 3.0e-4 mm²
         # explicit / implicit), against 0.02 mm² of cut layer and 3e-3 mm² of overlap that had
         # built up by 0.15 mm of travel before the fix
         assert r["tool_overlap_removed_mm2"] < 0.05 * 0.1 * 0.2, scheme
