@@ -144,13 +144,9 @@ def test_trapezoidal_conserves_energy():
     assert drift < 1e-6
 
 
-def test_explicit_instability_is_detected():
-    """A step 1.5× the stable step in use (1.2× the global limit 2/ω_max) stops with a
-    NumericalFailure; 0.95× the limit runs with the energy balanced to 1 %.
-
-    The element bound (Irons) is below the global limit on every mesh (here ×0.5), so "1.5× the
-    element-based step" can be a stable step; the global Lanczos estimate is the actual limit.
-    """
+def _shearing_block():
+    """Elastic unit block on a fixed base, started with a shear velocity 100·y mm/s: the problem,
+    its start state and its stable-step estimate (cfl 0.8)."""
     points, tri = meshes.rectangle(1.0, 1.0, 6, 6, diagonal="crossed")
     bottom = meshes.edge_nodes(points, "bottom")
     prob = Problem(tri, ELASTIC, formulation="irreducible", thermal=False, rate_dependent=False,
@@ -159,6 +155,17 @@ def test_explicit_instability_is_detected():
     s0.v[:, 0] = 100.0 * points[:, 1]
     s0.v[bottom] = 0.0
     est = explicit.stable_time_step(prob, points, cfl=0.8)
+    return prob, s0, est
+
+
+def test_explicit_instability_is_detected():
+    """A step 1.5× the stable step in use (1.2× the global limit 2/ω_max) stops with a
+    NumericalFailure; 0.95× the limit runs with the energy balanced to 1 %.
+
+    The element bound (Irons) is below the global limit on every mesh (here ×0.5), so "1.5× the
+    element-based step" can be a stable step; the global Lanczos estimate is the actual limit.
+    """
+    prob, s0, est = _shearing_block()
     assert est.element < est.global_ and est.used == pytest.approx(est.global_)
     with pytest.raises(NumericalFailure, match="energy|non-finite|inverted"):
         for s in explicit.evolve(prob, s0, 1.5 * est.used, 5000):
@@ -174,14 +181,7 @@ def test_explicit_energy_scale_floor_still_catches_an_instability():
     run (``energy_scale_floor``), as Belytschko's check does. An unstable step grows the imbalance
     exponentially, so it is still caught with a floor 1000× the initial kinetic energy, only some
     steps later; a negative floor is refused."""
-    points, tri = meshes.rectangle(1.0, 1.0, 6, 6, diagonal="crossed")
-    bottom = meshes.edge_nodes(points, "bottom")
-    prob = Problem(tri, ELASTIC, formulation="irreducible", thermal=False, rate_dependent=False,
-                   dirichlet=(Dirichlet(np.repeat(bottom, 2), np.tile([0, 1], bottom.size)),))
-    s0 = State.initial(points, tri.shape[0], 293.0)
-    s0.v[:, 0] = 100.0 * points[:, 1]
-    s0.v[bottom] = 0.0
-    est = explicit.stable_time_step(prob, points, cfl=0.8)
+    prob, s0, est = _shearing_block()
     ke0 = explicit.ExplicitIntegrator(prob, s0, est.used).kinetic_energy(s0.v)
     stepped = {}
     for floor in (0.0, 1000.0 * ke0):
