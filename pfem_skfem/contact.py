@@ -136,7 +136,7 @@ class PenaltyResult:
 
 def penalty_contact(x, mass, h, tool: Tool, candidates=None, *, penalty_scale=1.0, mu=0.0,
                     tangential_scale=1.0, x_prev=None, tool_prev: Tool | None = None,
-                    tangential_prev=None, smoothing=0.0):
+                    tangential_prev=None, smoothing=0.0, kappa_min=0.0):
     """Penalty contact force and its consistent linearization (implicit scheme, paper Eq. 86).
 
     Normal part, for each node with ``g < 0``::
@@ -193,6 +193,11 @@ def penalty_contact(x, mass, h, tool: Tool, candidates=None, *, penalty_scale=1.
     tangential_prev : ndarray, shape (n,), optional
         Tangential force state at t_n in N (``PenaltyResult.tangential`` of the last converged step);
         zeros by default.
+    kappa_min : float
+        Lower bound of κ per node, N/mm. κ = scale·m/h² falls with the square of the step, so a
+        slow cut at the same steps per mm (1 m/s: h = 4e-7 s) gets a penalty 100× softer than at
+        10 m/s and loses particles through the tool; a bound from the material's stiffness
+        (E × a length) keeps the penetration at the level of the fast cuts. 0: no bound.
     smoothing : float
         Gap width g0 (mm) of a C¹ blend of the penalty kink: P = κ(g0 − g)²/(4 g0) for |g| < g0,
         −κg below. 0 (default) is the plain penalty. Newton stalls when nodes near g = 0 flip in and
@@ -216,7 +221,9 @@ def penalty_contact(x, mass, h, tool: Tool, candidates=None, *, penalty_scale=1.
     g0 = float(smoothing)
     act = g < g0
     nodes, g, region, n = idx[act], g[act], region[act], n[act]
-    kappa = penalty_scale * np.asarray(mass, dtype=float)[nodes] / h**2
+    if kappa_min < 0:
+        raise ValueError(f"kappa_min must be >= 0 N/mm, got {kappa_min!r}")
+    kappa = np.maximum(penalty_scale * np.asarray(mass, dtype=float)[nodes] / h**2, kappa_min)
     t = _rot90(n)
     # Curvature of the contact feature: only the arc is curved (r = R + g > 0 for active nodes).
     k = np.where(region == Region.ARC, 1.0 / np.maximum(tool.radius + g, 1e-300), 0.0)
@@ -700,6 +707,8 @@ class ToolContact:
         self.penalty_dt = None
         #: C¹ smoothing gap of the implicit penalty, mm (:func:`penalty_contact`); 0 = plain
         self.smoothing = 0.0
+        #: lower bound of the implicit penalty κ per node, N/mm (:func:`penalty_contact`)
+        self.kappa_min = 0.0
 
     def set_candidates(self, candidates):
         """Nodes to test from now on (index array, boolean mask or None = all); call per mesh."""
@@ -754,7 +763,7 @@ class ToolContact:
         # the penalty 4× — that only makes the retried step harder for a node already inside
         h_kappa = self.penalty_dt if self.penalty_dt is not None else dt
         res = penalty_contact(x, mass, h_kappa, self.tool_at(t_new), self.candidates,
-                              smoothing=self.smoothing,
+                              smoothing=self.smoothing, kappa_min=self.kappa_min,
                               penalty_scale=self.penalty_scale, mu=self.mu,
                               tangential_scale=self.tangential_scale, **kw)
         self.last = res

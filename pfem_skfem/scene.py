@@ -99,6 +99,12 @@ SCHEMA: dict[str, dict[str, Key]] = {
         # from g = +g0 on, i.e. it enlarges the tool by up to g0: over 0.2 h_min that raised the
         # feed force of the reduced cut by 10 % (62.9 N against 55.4 N explicit); over 0.05 h_min
         # F_f is 57.3 N, with the same 5.1 Newton iterations per step.
+        # κ = scale·m/h² softens with the square of the step: at 1 m/s (h = 4e-7 s) it is 100×
+        # softer than at 10 m/s and a particle went through the tool at step 15. The floor
+        # c·E·h_min (c = 100: 8e4 N/mm for h_min 0.004 mm, about the 10 m/s penalty of the finest
+        # nodes) keeps slow cuts as tight as fast ones.
+        "penalty_floor_E_hmin": Key(float, 100.0, 0.0, None,
+                                    doc="lower bound of the implicit penalty κ, as a multiple of E·h_min"),
         "penalty_smoothing": Key(float, 0.05, 0.0, 1.0,
                                  doc="C¹ blend width of the implicit penalty kink, as a fraction of h_min"),
     },

@@ -221,6 +221,7 @@ class CuttingRun:
             self.dt = 1.0 / (sc["implicit"]["steps_per_mm"] * self.V)
             self.contact.penalty_dt = self.dt
             self.contact.smoothing = sc["tool"]["penalty_smoothing"] * sc["mesh"]["h_min_mm"]
+            self.contact.kappa_min = sc["tool"]["penalty_floor_E_hmin"] * self.material.E * sc["mesh"]["h_min_mm"]
             opts = implicit.NewtonOptions(tol=sc["implicit"]["tolerance"],
                                           max_iterations=sc["implicit"]["max_iterations"],
                                           max_cuts=sc["implicit"]["max_cuts"])

@@ -102,6 +102,25 @@ def test_smoothed_penalty_is_c1_and_its_linearization_matches_fd():
     assert rel_err(res.blocks, K_fd) < 1e-5
 
 
+def test_penalty_floor_bounds_kappa_per_node():
+    """κ = max(scale·m/h², κ_min) node by node: a light node (or a long step) takes the floor,
+    a heavy one keeps its own κ; the force is −κ g n and the stiffness still equals finite
+    differences; a negative floor is refused."""
+    depth = np.array([3e-4, 1e-4, 2e-4, 5e-5, 4e-4, 1.5e-4, 2.5e-4, 6e-5, 1e-4])   # inside
+    x, _ = points_in_regions(TOOL, depth)
+    mass = np.tile([MASS, 1e-3 * MASS, MASS], 3)
+    kappa_floor = 0.01 * MASS / H**2
+    res = penalty_contact(x, mass, H, TOOL, kappa_min=kappa_floor)
+    kappa = np.maximum(mass / H**2, kappa_floor)[res.nodes]
+    np.testing.assert_allclose(np.linalg.norm(res.force[res.nodes], axis=1), -kappa * res.gap, rtol=1e-12)
+    assert np.isclose(kappa[1], kappa_floor) and np.isclose(kappa[0], MASS / H**2)
+    K_fd = fd_stiffness(lambda y: penalty_contact(y, mass, H, TOOL, kappa_min=kappa_floor).force,
+                        x, res.nodes, eps=1e-9)
+    assert rel_err(res.blocks, K_fd) < 1e-5
+    with pytest.raises(ValueError, match="kappa_min"):
+        penalty_contact(x, mass, H, TOOL, kappa_min=-1.0)
+
+
 @pytest.mark.parametrize("slide", [2e-6, 2e-3], ids=["stick", "slip"])
 def test_penalty_friction_fd_linearization_and_coulomb(slide):
     depth = np.full(9, 1e-3)

@@ -29,6 +29,7 @@ flank_angle_deg = 5.0             # flank angle from the horizontal (deg), in (0
 radius_mm = 0.025                 # tip radius (mm), >= 0 (0 = sharp tool)
 friction = 0.0                    # Coulomb coefficient; the paper's cases are frictionless
 penalty_scale = 1000.0            # implicit penalty kappa = scale * m_node / h^2, > 0 (Eq. 86: 1, too soft)
+penalty_floor_E_hmin = 100.0      # lower bound of the implicit penalty kappa, in units of E * h_min (N/mm), >= 0
 penalty_smoothing = 0.05          # C1 blend of the penalty kink over this fraction of h_min, in [0, 1]
 
 [cut]
