@@ -133,8 +133,8 @@ def speed_model(explicit: dict, implicit: dict) -> tuple[list[dict], float]:
 
 
 def speed_table(rows: list[dict], crossover: float) -> str:
-    lines = ["Table 4 (1 mm of travel) predicted from the two runs at the same speed (model in "
-             "`speed_model`; paper in brackets):", "",
+    lines = ["Table 4 (1 mm of travel) predicted from the explicit and implicit runs at one speed "
+             "(model in `speed_model`; paper in brackets):", "",
              "| V (m/s) | implicit h (paper) | explicit h (paper) | explicit steps (paper) |",
              "|---|---|---|---|"]
     for r in rows:
@@ -168,7 +168,7 @@ def travel_table(rows: list[dict], bin_mm: float = 0.1) -> str:
         for a, b in zip(edges[:-1], edges[1:]):
             m = (f["travel_mm"] > a) & (f["travel_mm"] <= b)
             cells.append(f"{f['Fc_N'][m].mean():.0f} / {f['Ff_N'][m].mean():.0f}" if m.any() else "–")
-        lines.append(f"| {r['scheme']} | " + " | ".join(cells) + " |")
+        lines.append(f"| {r['scheme']}, {r['speed_m_s']} m/s | " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
 
@@ -186,10 +186,11 @@ def main(argv=None) -> int:
     for r in rows:
         if r["travel_mm"] > 0 and r["steps"] > 0:
             by_scheme.setdefault((r["speed_m_s"], r["scheme"]), r)
-    for (v, scheme), r in sorted(by_scheme.items()):
-        if scheme == "explicit" and (v, "implicit") in by_scheme:
-            text += "\n\n" + speed_table(*speed_model(r, by_scheme[(v, "implicit")]))
-            break
+    # the model is fitted to one pair at the same speed: the paper's reference 10 m/s if present
+    pairs = sorted(v for (v, scheme) in by_scheme if scheme == "explicit" and (v, "implicit") in by_scheme)
+    if pairs:
+        v = 10 if 10 in pairs else pairs[0]
+        text += "\n\n" + speed_table(*speed_model(by_scheme[(v, "explicit")], by_scheme[(v, "implicit")]))
     print(text)
     if not args.no_write:
         (HERE / "results").mkdir(exist_ok=True)
