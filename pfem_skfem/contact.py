@@ -239,7 +239,7 @@ def penalty_contact(x, mass, h, tool: Tool, candidates=None, *, penalty_scale=1.
         p, dp = -kappa * g, -kappa
     force_nodes = p[:, None] * n
     # K = −∂(P n)/∂x = −P' n⊗n − P ∂n/∂x, ∂n/∂x = k t⊗t
-    blocks = (-dp * np.ones_like(kappa))[:, None, None] * nn + (-p * k)[:, None, None] * tt
+    blocks = (-dp)[:, None, None] * nn + (-p * k)[:, None, None] * tt
     tangential = np.zeros(n_nodes)
     stick = np.ones(len(nodes), dtype=bool)
 

@@ -662,7 +662,7 @@ def conform_boundary(points: np.ndarray, segments: np.ndarray, obstacle, h_min: 
     segs = np.asarray(segments, dtype=np.intp).copy()
     tol = h_min / 50.0 if tolerance is None else float(tolerance)
     area0 = polygon_area(x, segs)
-    new_pts, parents, weights, shifts = [], [], [], []
+    parents, weights, shifts = [], [], []
     xs = x.T.copy()
     s = np.linspace(0.0, 1.0, samples)[1:-1]
     for _ in range(max_passes):
@@ -702,7 +702,6 @@ def conform_boundary(points: np.ndarray, segments: np.ndarray, obstacle, h_min: 
         first = xs.shape[0]
         idx = first + np.arange(sel.size)
         xs = np.vstack([xs, q])
-        new_pts.append(q)
         parents.append(segs[:, sel].T.copy())
         weights.append(w)
         shifts.append(q - at)
@@ -710,7 +709,7 @@ def conform_boundary(points: np.ndarray, segments: np.ndarray, obstacle, h_min: 
         tail = np.vstack([idx, segs[1, sel]])
         segs[1, sel] = idx
         segs = np.hstack([segs, tail])
-    if new_pts:
+    if parents:
         parents_arr = np.vstack(parents)
         weights_arr = np.concatenate(weights)
         shift_arr = np.vstack(shifts)

@@ -20,6 +20,7 @@ from pathlib import Path
 from typing import Any
 
 from .material import AISI_4340, JohnsonCook
+from .tool import Tool
 
 __all__ = ["SceneError", "Scene", "load_scene", "parse_scene", "demo_scene_path", "SCHEMA"]
 
@@ -184,6 +185,16 @@ class Scene:
         w = self.data["output"]["steady_window_mm"]
         travel = self.data["cut"]["travel_mm"]
         return (0.6 * travel, travel) if w is None else (float(w[0]), float(w[1]))
+
+    def tool(self) -> Tool:
+        """The tool at t = 0: its rake face's lowest tangent point ``cut.start_gap_mm`` right of
+        the workpiece's right edge, its lowest point at the depth of cut, moving at the speed."""
+        w, tl, cut = self.data["workpiece"], self.data["tool"], self.data["cut"]
+        R, rake = tl["radius_mm"], tl["rake_angle_deg"]
+        # the rake face's tangent point is at x_c − R cos θ_r
+        x_c = w["length_mm"] + cut["start_gap_mm"] + R * math.cos(math.radians(rake))
+        return Tool.from_cut(w["height_mm"], cut["depth_mm"], x_c, rake_angle=rake,
+                             flank_angle=tl["flank_angle_deg"], radius=R, speed=self.speed)
 
     def material(self) -> JohnsonCook:
         """The Johnson–Cook parameters in core units (preset with the scene's overrides)."""

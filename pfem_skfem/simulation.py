@@ -30,11 +30,10 @@ import numpy as np
 from . import contact as contact_mod
 from . import explicit, implicit, meshes, output, remesh
 from . import pressure as pressure_ops
-from .boundary import boundary_nodes, boundary_segments, polygon_area
+from .boundary import boundary_nodes, boundary_segments
 from .material import MaterialState
 from .problem import Dirichlet, NumericalFailure, Problem, State, ThermalDirichlet
 from .scene import Scene, parse_scene
-from .tool import Tool
 
 __all__ = ["CuttingRun", "RunFailure", "run_scene", "resume_run"]
 
@@ -149,12 +148,7 @@ class CuttingRun:
         self.H = sc["workpiece"]["height_mm"]
         self.theta0 = sc["workpiece"]["temperature_K"]
         self.travel_total = sc["cut"]["travel_mm"]
-        R = sc["tool"]["radius_mm"]
-        rake = sc["tool"]["rake_angle_deg"]
-        # rake face's lowest tangent point at x = L + gap (the rake face is at x_c − R cos θ_r)
-        x_c = self.L + sc["cut"]["start_gap_mm"] + R * np.cos(np.deg2rad(rake))
-        self.tool0 = Tool.from_cut(self.H, sc["cut"]["depth_mm"], x_c, rake_angle=rake,
-                                   flank_angle=sc["tool"]["flank_angle_deg"], radius=R, speed=self.V)
+        self.tool0 = scene.tool()
         self.contact = contact_mod.ToolContact(self.tool0, mu=sc["tool"]["friction"],
                                                penalty_scale=sc["tool"]["penalty_scale"])
         self.cadence = remesh.RemeshCadence(travel=sc["remesh"]["every_mm"],
@@ -382,7 +376,6 @@ class CuttingRun:
               "eps_p_rate": s.eps_p_rate, "heat_source": s.heat_source, "stress": s.stress}
         nf = {"x0": self.x0, "u": s.u, "v": s.v, "a": s.a, "p": s.p, "T": s.T,
               "contact_force": s.contact_force}
-        area_before = polygon_area(s.x.T, self.segments)
         try:
             res = remesh.remesh(s.x.T, self.segments, ef, nf, self.triangles.T,
                                 h_min=sc["mesh"]["h_min_mm"], refine_tol=sc["mesh"]["refine_tolerance_MPa_s"],
@@ -415,9 +408,7 @@ class CuttingRun:
         # own, and the balance of the remesh proper starts after it has been cut off
         self.c.boundary_splits += rec.n_boundary_split
         self.c.tool_overlap_removed_mm2 += rec.obstacle_area_removed
-        area_before = area_before - rec.obstacle_area_removed
-        rel = abs(polygon_area(self.state.x.T, self.segments) - area_before) / area_before
-        self.c.max_rel_area_change = max(self.c.max_rel_area_change, rel)
+        self.c.max_rel_area_change = max(self.c.max_rel_area_change, abs(rec.rel_area_change))
         self.cadence.reset()
         self.c.travel_since_remesh = 0.0
         # the quality trigger fires on elements that degraded since this remesh: a constrained

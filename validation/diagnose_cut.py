@@ -9,7 +9,7 @@ For every VTK frame of a run folder this prints, against the tool travel:
 * that split: *ahead* of the tool centre (primary shear zone and chip) and *at or behind* it
   (the tip, the flank and the machined surface, where a sharp frictionless tool dissipates
   nothing);
-* the chip thickness (distance from the tool across the chip leg at the tool, 0.05–0.15 mm above
+* the chip thickness (distance from the tool across the chip leg at the tool, d/2 to 3d/2 above
   the original surface; :func:`pfem_skfem.simulation.chip_thickness`) and the length of the rake
   face in contact (highest rake contact above the rake's tangent point);
 * the mean horizontal stress of the uncut layer 0.2–0.4 mm ahead of the tool, a measure of how far
@@ -46,21 +46,18 @@ def diagnose(run_dir: str | Path) -> list[dict]:
     from pfem_skfem.output import read_forces
     from pfem_skfem.scene import parse_scene
     from pfem_skfem.simulation import chip_thickness
-    from pfem_skfem.tool import Region, Tool
+    from pfem_skfem.tool import Region
 
     run_dir = Path(run_dir)
     scene = parse_scene((run_dir / "scene.toml").read_text())
     sc = scene.data
     mat = scene.material()
-    L, H = sc["workpiece"]["length_mm"], sc["workpiece"]["height_mm"]
+    H = sc["workpiece"]["height_mm"]
     d = sc["cut"]["depth_mm"]
     R = sc["tool"]["radius_mm"]
     rake = sc["tool"]["rake_angle_deg"]
     V = scene.speed
-    # the same construction as CuttingRun: the rake face starts start_gap_mm right of the workpiece
-    x_c = L + sc["cut"]["start_gap_mm"] + R * np.cos(np.deg2rad(rake))
-    tool0 = Tool.from_cut(H, d, x_c, rake_angle=rake, flank_angle=sc["tool"]["flank_angle_deg"],
-                          radius=R, speed=V)
+    tool0 = scene.tool()
     forces = read_forces(run_dir / "forces.csv")
     rows = []
     for t, name in _frames(run_dir):
@@ -86,7 +83,7 @@ def diagnose(run_dir: str | Path) -> list[dict]:
         window = (forces["travel_mm"] > travel - 0.05) & (forces["travel_mm"] <= travel)
         Fc = float(np.mean(forces["Fc_N"][window])) if window.any() else float("nan")
         Ff = float(np.mean(forces["Ff_N"][window])) if window.any() else float("nan")
-        band = (x[:, 1] > H + 0.05) & (x[:, 1] < H + 0.15)
+        band = (x[:, 1] > H + 0.5 * d) & (x[:, 1] < H + 1.5 * d)        # as CuttingRun.chip()
         thickness = (chip_thickness(tool.gap(x[band]), 2.0 * sc["mesh"]["spacing_fine_mm"])
                      if band.any() else float("nan"))
         touching = np.flatnonzero(np.abs(cf).sum(axis=1) > 0.0)
