@@ -20,6 +20,12 @@ def add_parser(sub) -> argparse.ArgumentParser:
     p.add_argument("--scheduler", help="address of a running dask scheduler (default: a LocalCluster)")
     p.add_argument("--workers", type=int, help="LocalCluster workers (default: one per core)")
     p.add_argument("--retry-failed", action="store_true", help="run failed cases again")
+    p.add_argument("--only", action="append", metavar="PATTERN",
+                   help="run only the cases whose name matches this shell pattern (repeatable), "
+                        "e.g. --only 'aisi4340_2*' ; the others stay as they are")
+    p.add_argument("--order", choices=("longest", "shortest"), default="longest",
+                   help="which cases start first by estimated cost (default longest: the study "
+                        "ends on short cases; shortest: most finished cases in a limited time)")
     p.add_argument("--dry-run", action="store_true", help="list the cases and their cost, run nothing")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     return p
@@ -28,13 +34,14 @@ def add_parser(sub) -> argparse.ArgumentParser:
 def command(args) -> int:
     """Carry out ``pfem-skfem study``; exit code 0 when every case is done, 1 if any failed."""
     from .study_file import StudyError
-    from .study_runner import open_study, plan, run_study
+    from .study_runner import open_study, plan, run_study, select_cases
 
     if args.workers is not None and args.workers < 1:
         print(f"pfem-skfem: error: --workers = {args.workers} must be >= 1", file=sys.stderr)
         return 2
     try:
         study, folder = open_study(args.study, args.out)
+        study = select_cases(study, args.only)
     except StudyError as err:
         print(f"pfem-skfem: error: {err}", file=sys.stderr)
         return 2
@@ -48,7 +55,8 @@ def command(args) -> int:
               f"(estimate)")
         return 0
     rows = run_study(study, folder, scheduler=args.scheduler, workers=args.workers,
-                     retry_failed=args.retry_failed, progress=not args.no_progress)
+                     retry_failed=args.retry_failed, progress=not args.no_progress,
+                     order=args.order)
     failed = [r for r in rows if r["state"] == "failed"]
     print(f"{sum(r['state'] == 'done' for r in rows)} done, {len(failed)} failed, "
           f"{sum(r['state'] in ('pending', 'partial') for r in rows)} left; table in "

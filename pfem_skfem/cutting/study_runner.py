@@ -15,6 +15,8 @@ ones; a folder moved elsewhere resumes the same way (nothing in it names an abso
 
 from __future__ import annotations
 
+import dataclasses
+import fnmatch
 import os
 import sys
 from pathlib import Path
@@ -23,7 +25,7 @@ from .study_case import THREAD_ENV, case_state, prepare_case, read_case, run_cas
 from .study_file import Study, StudyError, load_study
 from .study_table import collect, estimate_case, write_tables
 
-__all__ = ["open_study", "plan", "run_study"]
+__all__ = ["open_study", "plan", "run_study", "select_cases"]
 
 
 def open_study(source: str | Path, out: str | Path | None = None) -> tuple[Study, Path]:
@@ -67,6 +69,21 @@ def _cases_from_folder(folder: Path):
     return tuple(cases)
 
 
+def select_cases(study: Study, patterns: list[str] | None) -> Study:
+    """The study restricted to the cases whose name matches one of the shell ``patterns``
+    (``--only``); all of them when ``patterns`` is empty. A pattern that matches no case is an
+    error that lists the case names, so that a typo does not run nothing in silence."""
+    if not patterns:
+        return study
+    names = [case.name for case in study.cases]
+    for pattern in patterns:
+        if not fnmatch.filter(names, pattern):
+            raise StudyError(f"--only {pattern!r} matches no case of study {study.name!r}; "
+                             f"its cases are: {', '.join(names)}")
+    chosen = tuple(c for c in study.cases if any(fnmatch.fnmatchcase(c.name, p) for p in patterns))
+    return dataclasses.replace(study, cases=chosen)
+
+
 def plan(study: Study, folder: Path) -> list[dict]:
     """One row per case: name, state, estimated steps and wall time (``--dry-run``)."""
     rows = []
@@ -89,11 +106,17 @@ def _start_client(scheduler: str | None, workers: int | None):
 
 
 def run_study(study: Study, folder: Path, *, scheduler: str | None = None, workers: int | None = None,
-              retry_failed: bool = False, progress: bool = True) -> list[dict]:
-    """Run every case not done yet; return the rows of the results table.
+              retry_failed: bool = False, progress: bool = True,
+              order: str = "longest") -> list[dict]:
+    """Run every case not done yet; return the rows of the results table (every case folder of
+    the study folder, also those ``study`` does not select).
 
-    Cases run as ``Client.submit`` tasks, longest estimate first (so that the study ends with the
-    short ones, and the bar's ETA is the cases' own estimates divided over the workers)."""
+    Cases run as ``Client.submit`` tasks in order of their estimated cost: ``order="longest"``
+    first (the study ends with the short ones, which balances the workers) or ``"shortest"`` first
+    (the most cases finished when the time available is shorter than the study). The bar's ETA is
+    the cases' own estimates divided over the workers."""
+    if order not in ("longest", "shortest"):
+        raise StudyError(f"order = {order!r} must be 'longest' or 'shortest'")
     from dask.distributed import as_completed
     from tqdm import tqdm
 
@@ -103,7 +126,7 @@ def run_study(study: Study, folder: Path, *, scheduler: str | None = None, worke
         if state == "done" or (state == "failed" and not retry_failed):
             continue
         todo.append((estimate_case(case.scene, case.scheme)["estimated_wall_s"], case))
-    todo.sort(key=lambda item: -item[0])
+    todo.sort(key=lambda item: -item[0] if order == "longest" else item[0])
     rows = collect(folder)
     if not todo:
         write_tables(folder, rows)
