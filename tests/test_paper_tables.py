@@ -7,9 +7,11 @@ The numbers are chosen so that the model's prediction, its error and the crossov
 """
 
 import csv
+import shutil
 from pathlib import Path
 
 import numpy as np
+
 import pytest
 import validation_scripts
 
@@ -194,8 +196,21 @@ def test_figures_are_written(page):
         assert f"figures/{name}" in text
     # Table 5 has no run folders: no chip figure, and the page says why
     assert not (out / "figures" / "chip_outlines_paper_table5.png").exists()
-    assert "Table 5: not available — the chip outlines need the run folders" in text
-    assert "Table 4: 1 speed from" in text
+    assert "Table 5: not available — the chip outlines come from the run folders" in text
+    assert "Table 4: 1 speed, from the final state of each run" in text
+    # the outlines of the runs given are kept as small CSVs; with the folders gone, the figure is
+    # drawn again from them, the same segments
+    kept = sorted((out / "studies" / "outlines" / "paper_table4").glob("*.csv"))
+    assert kept and all(p.stat().st_size < 200_000 for p in kept)
+    edges, tool = mod.read_outline(kept[0])
+    # of the fixture's five boundary edges only x = 0, y 0.3 -> 0.5 lies in the window
+    # (-1.2, 0.4) x (0.2, 2.0) mm about the tip (x = 0: the frame has no tool)
+    assert tool is None
+    np.testing.assert_allclose(edges, [[[0.0, 0.3], [0.0, 0.5]]], atol=1e-5)
+    again = out.parent / "again"
+    shutil.copytree(out / "studies", again / "studies")
+    mod.build([], again)
+    assert (again / "figures" / "chip_outlines_paper_table4.png").is_file()
 
 
 def test_overrides_with_spaces():

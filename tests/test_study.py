@@ -148,3 +148,61 @@ def test_the_shipped_paper_studies_hold_the_papers_34_runs_and_table3_and_lockin
     t5 = load_study(here / "paper_table5.toml")
     assert {c.scene["cut"]["travel_mm"] for c in t5.cases} == {0.5}
     assert {c.scene["implicit"]["steps_per_mm"] * 0.5 for c in t5.cases if c.scheme == "implicit"} == {1250}
+
+
+def test_only_selects_cases_by_name_and_refuses_a_pattern_that_matches_none(tmp_path, capsys):
+    from pfem_skfem.cutting.study_runner import select_cases
+
+    path = _study_file(tmp_path, GRID)
+    study = load_study(path)
+    chosen = select_cases(study, ["*_explicit_*", "tiny_implicit_speed_m_s-20.0"])
+    assert [c.name for c in chosen.cases] == ["tiny_explicit_speed_m_s-10.0", "tiny_explicit_speed_m_s-20.0",
+                                              "tiny_implicit_speed_m_s-20.0"]
+    assert select_cases(study, None) is study
+    with pytest.raises(StudyError, match=r"--only 'tiny_leapfrog\*' matches no case.*tiny_explicit_speed_m_s-10.0"):
+        select_cases(study, ["tiny_leapfrog*"])
+    assert main(["study", str(path), "--out", str(tmp_path / "dry"), "--dry-run", "--only", "*_implicit_*"]) == 0
+    assert "2 cases" in capsys.readouterr().out
+
+
+def test_done_rows_of_an_earlier_table_are_adopted_and_the_rest_runs(tmp_path):
+    """A study moved to a new machine keeps only its committed results table: --adopt takes its
+    done rows as done cases (byte-identical in the new table), and leaves to run the cases whose
+    row failed, whose overrides differ, or that the table does not hold."""
+    from pfem_skfem.cutting.study_runner import adopt_rows
+    from pfem_skfem.cutting.study_table import COLUMNS, collect, write_tables
+
+    path = _study_file(tmp_path, GRID)
+    study, first = open_study(path, tmp_path / "first")
+    rows = []
+    for case in study.cases:
+        row = {k: None for k in COLUMNS}
+        row.update(case=case.name, scheme=case.scheme, state="done", steps=123, wall_s=4.5, cpu_s=4.25,
+                   Fc_N_per_mm=187.25, Ff_N_per_mm=55.125, cause=None,
+                   overrides=" ".join(f"{k}={v}" for k, v in case.overrides.items()))
+        rows.append(row)
+    rows[1].update(state="failed", cause="numerical failure: inverted element")
+    rows[2]["overrides"] = "cut.speed_m_s=99.0"
+    rows[3]["case"] = "not_in_this_study"
+    table = tmp_path / "published.csv"
+    write_tables(tmp_path, rows)
+    (tmp_path / "results.csv").rename(table)
+
+    study, again = open_study(path, tmp_path / "second")
+    adopted, skipped = adopt_rows(study, again, table)
+    assert adopted == ["tiny_explicit_speed_m_s-10.0"]
+    assert len(skipped) == 3 and any("failed" in why for why in skipped)
+    assert any("overrides differ" in why for why in skipped) and any("not a case" in why for why in skipped)
+    states = {c.name: case_state(again / "cases" / c.name) for c in study.cases}
+    assert states == {"tiny_explicit_speed_m_s-10.0": "done", "tiny_explicit_speed_m_s-20.0": "pending",
+                      "tiny_implicit_speed_m_s-10.0": "pending", "tiny_implicit_speed_m_s-20.0": "pending"}
+    got = {r["case"]: r for r in collect(again)}["tiny_explicit_speed_m_s-10.0"]
+    assert got["Fc_N_per_mm"] == 187.25 and got["steps"] == 123 and got["adopted_from"] == str(table)
+    write_tables(again, collect(again))
+    line = [ln for ln in (again / "results.csv").read_text().splitlines() if ln.startswith("tiny_explicit_speed_m_s-10.0,")]
+    assert line == [ln for ln in table.read_text().splitlines() if ln.startswith("tiny_explicit_speed_m_s-10.0,")]
+    assert "Adopted from" in (again / "results.md").read_text()
+    # adopting twice changes nothing; a table that is not one is refused by name
+    assert adopt_rows(study, again, table)[0] == []
+    with pytest.raises(StudyError, match="no such results table"):
+        adopt_rows(study, again, tmp_path / "none.csv")

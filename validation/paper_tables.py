@@ -16,8 +16,10 @@ the studies not given, reads the copies committed there; it then writes
 * the measured crossover speed (linear interpolation of the measured explicit - implicit wall
   time) and, where it differs from the paper's 27 m/s, the measured per-step costs that make it;
 * figures: forces against speed, wall time against speed with the crossover, Table 3's time
-  against steps, and the final chip outlines of each speed (Fig. 5), which need the run folders
-  (they are drawn only for the studies whose folder is given).
+  against steps, and the final chip outlines of each speed (Fig. 5): drawn from the run folders
+  given, whose outlines near the tool tip are kept as small CSVs in
+  ``validation/results/studies/outlines/<study>/`` so that the figure can be drawn again (and grow)
+  when a study goes on on another machine.
 
 Usage::
 
@@ -649,17 +651,58 @@ def chip_outline(run_dir: Path):
     return x[uniq[count == 1]], tool
 
 
-def fig_chips(study: str, rs: list[Run], path: Path) -> int:
-    """Final chip of each speed, both schemes overlaid (x from the tool tip); returns the panels drawn."""
+#: the window of the chip figure, mm from the tool tip; outlines are kept only there
+_CHIP_WINDOW = ((-1.2, 0.4), (0.2, 2.0))
+
+
+def save_outline(got, path: Path) -> None:
+    """The chip outline near the tool tip as a small CSV (``kind,x0,y0,x1,y1`` in mm, x from the
+    tip; kind ``edge`` of the workpiece boundary or ``tool``), so that Fig. 5 can be drawn again
+    when the run folders are gone (a study spans machines; only its tables are committed)."""
+    import numpy as np
+
+    segs, tool = got
+    tip = float(tool[:, 0].min()) if tool is not None else 0.0
+    segs = segs - np.array([tip, 0.0])
+    (x0, x1), (y0, y1) = _CHIP_WINDOW
+    inside = ((segs[:, :, 0] > x0) & (segs[:, :, 0] < x1) & (segs[:, :, 1] > y0) & (segs[:, :, 1] < y1)).all(axis=1)
+    lines = ["kind,x0,y0,x1,y1"] + [f"edge,{a:.5f},{b:.5f},{c:.5f},{d:.5f}" for (a, b), (c, d) in segs[inside]]
+    if tool is not None:
+        t = tool - np.array([tip, 0.0])
+        lines += [f"tool,{a:.5f},{b:.5f},{c:.5f},{d:.5f}" for (a, b), (c, d) in zip(t, np.roll(t, -1, axis=0))]
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text("\n".join(lines) + "\n")
+
+
+def read_outline(path: Path):
+    """(edges (m, 2, 2), tool polygon (k, 2) or None), x from the tool tip, of :func:`save_outline`."""
+    import numpy as np
+
+    edges, tool = [], []
+    with open(path, newline="") as fh:
+        for row in csv.DictReader(fh):
+            seg = [[float(row["x0"]), float(row["y0"])], [float(row["x1"]), float(row["y1"])]]
+            (edges if row["kind"] == "edge" else tool).append(seg)
+    return np.array(edges).reshape(-1, 2, 2), (np.array(tool)[:, 0] if tool else None)
+
+
+def fig_chips(study: str, rs: list[Run], path: Path, outlines: Path) -> int:
+    """Final chip of each speed, both schemes overlaid (x from the tool tip); returns the panels
+    drawn. A run whose folder is given has its outline saved under ``outlines/`` first; a run
+    without one is drawn from the outline saved there before."""
     import numpy as np
     from matplotlib.collections import LineCollection
 
     by = {}
     for r in rs:
-        if r.done and r.paper and r.run_dir is not None:
-            got = chip_outline(r.run_dir)
-            if got is not None:
-                by.setdefault(r.key[0], {})[r.key[1]] = got
+        if not (r.done and r.paper):
+            continue
+        saved = outlines / study / f"{r.row['case']}.csv"
+        got = chip_outline(r.run_dir) if r.run_dir is not None and r.run_dir.is_dir() else None
+        if got is not None:
+            save_outline(got, saved)
+        if saved.is_file():
+            by.setdefault(r.key[0], {})[r.key[1]] = read_outline(saved)
     if not by:
         return 0
     plt = _plt()
@@ -671,11 +714,9 @@ def fig_chips(study: str, rs: list[Run], path: Path) -> int:
     for ax, v in zip(axes.flat, speeds):
         top = 0.0
         for s, (segs, tool) in by[v].items():
-            tip = float(tool[:, 0].min()) if tool is not None else 0.0
-            segs = segs - np.array([tip, 0.0])
             ax.add_collection(LineCollection(segs, colors=colors[s], linewidths=0.6, label=s))
             if tool is not None:
-                ax.fill(tool[:, 0] - tip, tool[:, 1], color="0.85", zorder=0)
+                ax.fill(tool[:, 0], tool[:, 1], color="0.85", zorder=0)
             near = segs[(segs[:, :, 0] > -1.0).all(axis=1) & (segs[:, :, 0] < 0.3).all(axis=1)]
             top = max(top, float(near[:, :, 1].max()) if near.size else 0.0)
         ax.set_xlim(-1.0, 0.3)
@@ -808,18 +849,15 @@ def build(folders: list[Path], out: Path) -> str:
     P += ["## Chip shapes (Fig. 5)", ""]
     for study in ("paper_table4", "paper_table5"):
         png = figs / f"chip_outlines_{study}.png"
-        folder = (data.get(study) or {}).get("folder")
-        drawn = fig_chips(study, all_runs[study], png) if folder is not None else 0
+        drawn = fig_chips(study, all_runs[study], png, out / "studies" / "outlines")
         if drawn:
-            P += [f"Table {study[-1]}: {drawn} speed{'s' if drawn > 1 else ''} from `{folder}`.", "",
+            P += [f"Table {study[-1]}: {drawn} speed{'s' if drawn > 1 else ''}, from the final state of each "
+                  f"run (outlines kept in `studies/outlines/{study}/`).", "",
                   f"![chips {study}](figures/{png.name})", ""]
-        elif png.is_file():
-            P += [f"Table {study[-1]}: the run folders are not given this time; the figure below was drawn "
-                  f"from them earlier.", "", f"![chips {study}](figures/{png.name})", ""]
         else:
-            P += [f"Table {study[-1]}: not available — the chip outlines need the run folders "
+            P += [f"Table {study[-1]}: not available — the chip outlines come from the run folders "
                   f"(`python validation/paper_tables.py /path/to/{study}`), "
-                  + ("which are not on this machine." if study in data else "and the study has not been run."), ""]
+                  + ("which were not kept." if study in data else "and the study has not been run."), ""]
 
     if failed:
         P += ["## Failed runs", ""] + [f"- {r.study} {r.key}: {r.row.get('cause') or 'no cause recorded'}"

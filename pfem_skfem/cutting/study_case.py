@@ -6,7 +6,8 @@ A case folder ``cases/<name>/`` holds ``case.json`` (scheme, overrides, CPU time
 relative to the case folder, so a study folder can be moved and still resumes; and the state of
 a case is read from its folder alone:
 
-* ``done``: ``run/summary.json`` says ``completed``;
+* ``done``: ``run/summary.json`` says ``completed``, or the case was adopted from a results table
+  of an earlier study (``adopted.json``: its row and where it came from; :func:`adopt_case`);
 * ``failed``: ``run/FAILED.txt`` exists, or the task recorded a failure in ``case.json``;
 * ``partial``: a checkpoint exists (an interrupted or killed run: it resumes from it);
 * ``pending``: nothing has run yet.
@@ -21,7 +22,7 @@ import shutil
 import time
 from pathlib import Path
 
-__all__ = ["case_state", "prepare_case", "run_case", "read_case"]
+__all__ = ["adopt_case", "adopted_row", "case_state", "prepare_case", "run_case", "read_case"]
 
 #: single-threaded workers: BLAS and numba would otherwise each start a thread per core and the
 #: cases of a study would fight over the cores they share
@@ -54,6 +55,28 @@ def prepare_case(case_dir: str | Path, name: str, scene_text: str, scheme: str, 
                            "failure": None})
 
 
+def adopt_case(case_dir: str | Path, row: dict, source: str) -> None:
+    """Take a done row of an earlier study's results table as this case's result.
+
+    A study that outlives the machine it ran on (a session, a lent node) keeps only its small
+    results table; adopting its done rows lets the study go on from there without running them
+    again. The row is kept as it was read (``adopted.json``, with ``source``, the table it came
+    from); the case has no run folder, so its forces and frames are not on this machine."""
+    case_dir = Path(case_dir)
+    tmp = case_dir / "adopted.json.tmp"
+    tmp.write_text(json.dumps({"source": source, "row": row}, indent=1))
+    tmp.replace(case_dir / "adopted.json")
+
+
+def adopted_row(case_dir: str | Path) -> tuple[dict, str] | None:
+    """(row, source) of an adopted case, or None."""
+    try:
+        data = json.loads((Path(case_dir) / "adopted.json").read_text())
+    except (OSError, ValueError):
+        return None
+    return data["row"], data["source"]
+
+
 def case_state(case_dir: str | Path) -> str:
     """``"done"``, ``"failed"``, ``"partial"`` or ``"pending"`` (see the module docstring)."""
     run = Path(case_dir) / "run"
@@ -62,6 +85,8 @@ def case_state(case_dir: str | Path) -> str:
     except (OSError, ValueError):
         status = ""
     if status == "completed":
+        return "done"
+    if not run.is_dir() and (Path(case_dir) / "adopted.json").is_file():
         return "done"
     if (run / "FAILED.txt").is_file() or read_case(case_dir).get("failure"):
         return "failed"

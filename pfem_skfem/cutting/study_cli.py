@@ -26,6 +26,10 @@ def add_parser(sub) -> argparse.ArgumentParser:
     p.add_argument("--order", choices=("longest", "shortest"), default="longest",
                    help="which cases start first by estimated cost (default longest: the study "
                         "ends on short cases; shortest: most finished cases in a limited time)")
+    p.add_argument("--adopt", action="append", metavar="RESULTS.csv",
+                   help="take the done rows of an earlier study's results table (e.g. the committed "
+                        "validation/results/studies/<name>.csv) as done cases, so that a study "
+                        "continues on a new machine without running them again (repeatable)")
     p.add_argument("--dry-run", action="store_true", help="list the cases and their cost, run nothing")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     return p
@@ -34,7 +38,7 @@ def add_parser(sub) -> argparse.ArgumentParser:
 def command(args) -> int:
     """Carry out ``pfem-skfem study``; exit code 0 when every case is done, 1 if any failed."""
     from .study_file import StudyError
-    from .study_runner import open_study, plan, run_study, select_cases
+    from .study_runner import adopt_rows, open_study, plan, run_study, select_cases
 
     if args.workers is not None and args.workers < 1:
         print(f"pfem-skfem: error: --workers = {args.workers} must be >= 1", file=sys.stderr)
@@ -42,6 +46,10 @@ def command(args) -> int:
     try:
         study, folder = open_study(args.study, args.out)
         study = select_cases(study, args.only)
+        for table in args.adopt or ():
+            adopted, skipped = adopt_rows(study, folder, table)
+            print(f"adopted {len(adopted)} done case(s) from {table}"
+                  + "".join(f"\n  not adopted: {why}" for why in skipped), file=sys.stderr)
     except StudyError as err:
         print(f"pfem-skfem: error: {err}", file=sys.stderr)
         return 2

@@ -21,11 +21,11 @@ import os
 import sys
 from pathlib import Path
 
-from .study_case import THREAD_ENV, case_state, prepare_case, read_case, run_case
+from .study_case import THREAD_ENV, adopt_case, case_state, prepare_case, read_case, run_case
 from .study_file import Study, StudyError, load_study
-from .study_table import collect, estimate_case, write_tables
+from .study_table import collect, estimate_case, read_table, write_tables
 
-__all__ = ["open_study", "plan", "run_study", "select_cases"]
+__all__ = ["adopt_rows", "open_study", "plan", "run_study", "select_cases"]
 
 
 def open_study(source: str | Path, out: str | Path | None = None) -> tuple[Study, Path]:
@@ -67,6 +67,46 @@ def _cases_from_folder(folder: Path):
     if not cases:
         raise StudyError(f"study folder {str(folder)!r} holds no cases")
     return tuple(cases)
+
+
+def adopt_rows(study: Study, folder: Path, table: str | Path) -> tuple[list[str], list[str]]:
+    """Take the done rows of an earlier results table (``--adopt``) as done cases of this study.
+
+    A row is adopted when a case of the study has its name, scheme and overrides (as the table
+    writes them) and nothing of that case has run in ``folder`` yet; a failed or unfinished row is
+    not (it runs again). Returns (adopted case names, reasons why other rows of the table were not
+    adopted)."""
+    path = Path(table)
+    if not path.is_file():
+        raise StudyError(f"--adopt {str(table)!r}: no such results table")
+    try:
+        rows = read_table(path)
+    except (OSError, ValueError, UnicodeDecodeError) as err:
+        raise StudyError(f"--adopt {str(table)!r} is not a results.csv: {err}") from err
+    if rows and "case" not in rows[0]:
+        raise StudyError(f"--adopt {str(table)!r} is not a results.csv (no 'case' column)")
+    cases = {c.name: c for c in study.cases}
+    adopted, skipped = [], []
+    for row in rows:
+        name = row.get("case")
+        case = cases.get(name)
+        if case is None:
+            skipped.append(f"{name}: not a case of study {study.name!r}")
+            continue
+        if row.get("state") != "done":
+            skipped.append(f"{name}: {row.get('state')} in the table (it runs here)")
+            continue
+        overrides = " ".join(f"{k}={v}" for k, v in case.overrides.items())
+        if row.get("scheme") != case.scheme or (row.get("overrides") or "") != overrides:
+            skipped.append(f"{name}: its scheme or overrides differ from this study's case")
+            continue
+        case_dir = folder / "cases" / name
+        if case_state(case_dir) != "pending" or (case_dir / "run").exists():
+            skipped.append(f"{name}: already {case_state(case_dir)} in {folder}")
+            continue
+        adopt_case(case_dir, row, str(table))
+        adopted.append(name)
+    return adopted, skipped
 
 
 def select_cases(study: Study, patterns: list[str] | None) -> Study:

@@ -12,9 +12,9 @@ import json
 from pathlib import Path
 
 from .preflight import estimate
-from .study_case import case_state, read_case
+from .study_case import adopted_row, case_state, read_case
 
-__all__ = ["collect", "write_tables", "estimate_case", "COLUMNS"]
+__all__ = ["collect", "write_tables", "estimate_case", "read_table", "COLUMNS"]
 
 COLUMNS = ("case", "scheme", "speed_m_s", "overrides", "state", "travel_mm", "steps",
            "newton_per_step", "thermal_per_step", "wall_s", "solve_s", "contact_s", "remesh_s",
@@ -29,8 +29,34 @@ def estimate_case(scene, scheme: str) -> dict:
     return {"estimated_steps": int(est.steps), "estimated_wall_s": float(est.wall_s)}
 
 
+def read_table(path: str | Path) -> list[dict]:
+    """The rows of a ``results.csv`` as written by :func:`write_tables`: numbers as numbers, empty
+    cells as None."""
+    rows = []
+    with open(path, newline="") as fh:
+        for raw in csv.DictReader(fh):
+            row = {}
+            for key, text in raw.items():
+                if text is None or text == "":
+                    row[key] = None
+                    continue
+                try:
+                    value = float(text)
+                except ValueError:
+                    row[key] = text
+                    continue
+                row[key] = int(value) if key in ("steps", "particles_start", "particles_end") else value
+            rows.append(row)
+    return rows
+
+
 def _row(case_dir: Path) -> dict:
     meta = read_case(case_dir)
+    adopted = adopted_row(case_dir)
+    if adopted is not None and case_state(case_dir) == "done" and not (case_dir / "run").is_dir():
+        row = {k: adopted[0].get(k) for k in COLUMNS}
+        row["state"], row["adopted_from"] = "done", adopted[1]
+        return row
     try:
         s = json.loads((case_dir / "run" / "summary.json").read_text())
     except (OSError, ValueError):
@@ -89,6 +115,10 @@ def write_tables(folder: str | Path, rows: list[dict]) -> None:
     lines = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
     for r in rows:
         lines.append("| " + " | ".join(_fmt(r.get(c)) for c in cols) + " |")
+    adopted = [r for r in rows if r.get("adopted_from")]
+    if adopted:
+        lines += ["", "Adopted from an earlier study's table (not run on this machine; no run folder):"]
+        lines += [f"- {r['case']}: {r['adopted_from']}" for r in adopted]
     failed = [r for r in rows if r["state"] == "failed"]
     if failed:
         lines += ["", "Failed cases:"] + [f"- {r['case']}: {r['cause']}" for r in failed]
