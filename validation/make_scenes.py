@@ -52,6 +52,8 @@ assembly = "kernels"              # "kernels" (compiled, proven equal to the for
 [physics]
 thermal = true                    # solve the heat equation (staggered, isothermal split)
 rate_dependent = true             # Johnson-Cook strain-rate term
+self_contact = false              # chip landing on the workpiece: false stops the run when it happens
+                                  # (within h_min, with the travel), true models the contact
 
 [mesh]
 spacing_fine_mm = 0.025           # initial particle spacing in the layer that is cut (mm)

@@ -40,6 +40,7 @@ from ..integrators import NumericalFailure
 from ..pfem import RemeshCadence
 from . import checkpoint, metrics, setup
 from .checkpoint import RunFolderError, prepare_run_folder
+from .contact_checks import check_self_contact, check_tool_penetration
 from .remeshing import remesh_state
 from .scene import Scene, parse_scene
 
@@ -329,7 +330,11 @@ class CuttingRun:
         tic = time.perf_counter()
         s = self.state
         self._track(s)
-        self._check_tool_penetration(s)
+        h_min = self.scene.data["mesh"]["h_min_mm"]
+        self.c.max_penetration = max(self.c.max_penetration,
+                                     check_tool_penetration(self.tool0.position(s.t), s, h_min))
+        if not self.scene.data["physics"]["self_contact"]:
+            check_self_contact(s, self.segments, h_min, self.V * s.t)
         self.state, self.x0, self.triangles, self.segments, rec = remesh_state(
             s, self.x0, self.triangles, self.segments, self.tool0.position(s.t), self.remesh_options,
             mixed=self.scene.data["scheme"]["formulation"] in ("mixed", "nodal_pressure"),
@@ -352,19 +357,6 @@ class CuttingRun:
         self.cadence.min_quality = min(q, 0.5 * rec.min_quality) if np.isfinite(rec.min_quality) else q
         self._build_mesh_objects()
         c.wall["remesh"] += time.perf_counter() - tic
-
-    def _check_tool_penetration(self, s: State):
-        """Track the deepest particle in the tool; one deeper than h_min/2 is lost through it: stop.
-
-        Checked at every remesh (every ``remesh.every_mm`` of travel) over all particles."""
-        g = self.tool0.position(s.t).gap(s.x)
-        worst = int(np.argmin(g))
-        self.c.max_penetration = max(self.c.max_penetration, float(-g[worst]))
-        limit = 0.5 * self.scene.data["mesh"]["h_min_mm"]
-        if g[worst] < -limit:
-            raise NumericalFailure(
-                f"particle {worst} lost through the tool: it is {-g[worst]:.2e} mm inside "
-                f"(limit {limit:.2e} mm = h_min/2)", kind="contact", step=s.step, time=s.t, last_good=s)
 
     # ------------------------------------------------------------------ output
     def _track(self, s: State):

@@ -158,6 +158,12 @@ SCHEMA: dict[str, dict[str, Key]] = {
     "physics": {
         "thermal": Key(bool, True, doc="solve the heat equation (staggered)"),
         "rate_dependent": Key(bool, True, doc="Johnson–Cook rate term"),
+        # false: the run stops (NumericalFailure kind "self_contact", with the travel) when two parts
+        # of the workpiece boundary come within h_min of each other (the chip landing on the uncut
+        # surface, which the paper's fast cuts avoided by stopping at 0.5 mm); true: modelled
+        # (pfem_skfem.contact.SelfContact, predictor-corrector / penalty like the tool's)
+        "self_contact": Key(bool, False, doc="model the contact of the chip with the workpiece "
+                                             "(false: stop when it happens)"),
     },
     "mesh": {
         "spacing_fine_mm": Key(float, 0.025, 0.0, None, lo_open=True, doc="particle spacing in the cut layer"),

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..contact import Tool, ToolContact
+from ..contact import SelfContact, Tool, ToolContact
 from ..fem import Dirichlet, Problem, State, ThermalDirichlet
 from ..integrators import explicit, implicit
 from ..material import JohnsonCook
@@ -143,6 +143,10 @@ def build_mesh_objects(scene: Scene, material: JohnsonCook, state: State, triang
     # the tool and of the chip until the next remesh.
     margin = 2.0 * sc["remesh"]["every_mm"] + 3.0 * sc["mesh"]["h_min_mm"]
     contact.set_candidates(np.flatnonzero(tool0.position(state.t).gap(x) < margin))
+    if sc["physics"]["self_contact"]:
+        # the chip against the rest of the workpiece: same law as the tool's, on this mesh's boundary
+        h_min = sc["mesh"]["h_min_mm"]
+        contact = SelfContact(contact, segments, h_min, kappa=sc["tool"]["penalty_E_hmin"] * material.E * h_min)
     timed = TimedContact(contact, wall)
     assembly = sc["scheme"]["assembly"]
     if sc["scheme"]["name"] == "explicit":

@@ -9,8 +9,9 @@ __all__ = ["NumericalFailure", "FAILURE_KINDS"]
 #: Newton did not converge after its step cuts: likewise), ``energy`` (the explicit energy balance
 #: is violated: an unstable step, which a new mesh would only hide), ``nan`` (a non-finite field),
 #: ``contact`` (a particle was lost through the tool), ``remesh`` (the cloud could not be
-#: triangulated).
-FAILURE_KINDS = ("inversion", "newton", "energy", "nan", "contact", "remesh")
+#: triangulated), ``self_contact`` (two parts of the workpiece boundary met, e.g. the chip landed
+#: on the uncut surface, in a run that does not model self-contact).
+FAILURE_KINDS = ("inversion", "newton", "energy", "nan", "contact", "remesh", "self_contact")
 
 
 class NumericalFailure(RuntimeError):
