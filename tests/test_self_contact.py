@@ -138,3 +138,20 @@ def test_two_blocks_pressed_together_carry_the_exact_force(scheme):
         # penalty: a node is inside the skin by its force over κ, no more
         bound = np.abs(f[:, 1]).max() / contact.kappa
         assert SKIN - worst_gap <= bound * 1.05 and SKIN - worst_gap > 0
+
+
+def test_the_driver_check_stops_by_name_closer_than_h_min_and_not_farther():
+    from pfem_skfem.cutting.contact_checks import check_self_contact
+    from pfem_skfem.integrators import NumericalFailure
+
+    for gap, stops in ((0.5 * H_MIN, True), (1.5 * H_MIN, False)):
+        pts, tri, n1 = two_blocks(gap=gap)
+        s = State.initial(pts, len(tri), 293.0)
+        if not stops:
+            check_self_contact(s, boundary_segments(tri.T), H_MIN, travel=0.3)
+            continue
+        with pytest.raises(NumericalFailure) as err:
+            check_self_contact(s, boundary_segments(tri.T), H_MIN, travel=0.3)
+        assert err.value.kind == "self_contact" and err.value.last_good is s
+        assert "self-contact at 0.3000 mm of travel" in str(err.value) and "self_contact = true" in str(err.value)
+        assert f"{gap:.2e} mm" in str(err.value)
