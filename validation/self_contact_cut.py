@@ -23,7 +23,7 @@ Usage::
     python validation/self_contact_cut.py --quick    # the reduced mesh of reduced_cut.py (the test's setting)
     python validation/self_contact_cut.py --json
 
-Writes ``validation/results/self_contact.md`` (unless ``--no-write``) and the run folders under
+Writes ``validation/results/self_contact_<scheme>[_quick].md`` (unless ``--no-write``) and the run folders under
 ``--out`` (default ``runs/self_contact``).
 """
 
@@ -169,6 +169,11 @@ def page(res: dict) -> str:
     return "\n".join(P) + "\n"
 
 
+def page_name(scheme: str, quick: bool) -> str:
+    """``self_contact_<scheme>[_quick].md``: one page per scheme and mesh."""
+    return f"self_contact_{scheme}{'_quick' if quick else ''}.md"
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="the reduced mesh")
@@ -181,7 +186,7 @@ def main(argv=None) -> int:
     res = run(args.quick, args.out, args.scheme, progress=not args.json, travel=args.travel)
     text = page(res)
     if not args.no_write:
-        (HERE / "results" / "self_contact.md").write_text(text)
+        (HERE / "results" / page_name(args.scheme, args.quick)).write_text(text)
     print(json.dumps(res, indent=1) if args.json else text)
     return 0 if all(ok for _, ok in checks(res)) else 1
 
