@@ -514,3 +514,33 @@ def test_kernels_equal_forms_over_steps(scheme):
         assert steppers["kernels"].w_int == pytest.approx(steppers["forms"].w_int, rel=1e-9)
     with pytest.raises(ValueError, match="assembly"):
         explicit.ExplicitIntegrator(prob, s0, 1e-9, assembly="numba")
+
+
+@pytest.mark.parametrize("scheme", ["explicit", "implicit"])
+def test_adiabatic_heat_keeps_the_plastic_heat_where_it_is_made(scheme):
+    """[physics] conduction = false (k = 0): a uniform source r heats every node by r·h/(ρc), a
+    hot spot stays as it is, and the forward-Euler step is never sub-cycled (its limit is ∞)."""
+    from pfem_skfem.cutting import load_scene
+    from pfem_skfem.cutting.scene import demo_scene_path
+
+    scene = load_scene(demo_scene_path())
+    scene.data["physics"]["conduction"] = False
+    mat = scene.material()
+    assert mat.conductivity == 0.0 and mat.rho_cp == AISI_4340.rho_cp
+    points, tri = meshes.rectangle(1.0, 0.5, 6, 3, diagonal="crossed")
+    prob = Problem(tri, mat, thermal=True)
+    s0 = State.initial(points, tri.shape[0], 293.0)
+    s0.T[7] += 100.0                         # a hot spot: with conduction it would spread
+    r = np.full(tri.shape[0], 5e6)           # MPa/s
+    h = 1e-6
+    if scheme == "explicit":
+        from pfem_skfem.fem import element_gradients
+
+        heat = ExplicitHeat(prob, s0, prob.reference_volumes(s0))
+        assert heat.stable_step == np.inf
+        grads, areas = element_gradients(points, tri)
+        T = heat.step(s0.T, grads, areas, r, h)
+    else:
+        heat = ImplicitHeat(prob, s0, prob.reference_volumes(s0), tol=1e-12)
+        T, _ = heat.solve(s0.T, points, h, lambda Te: (r, np.zeros_like(r)))
+    np.testing.assert_allclose(T - s0.T, r[0] * h / mat.rho_cp, rtol=1e-10)

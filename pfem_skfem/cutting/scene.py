@@ -157,6 +157,8 @@ SCHEMA: dict[str, dict[str, Key]] = {
     },
     "physics": {
         "thermal": Key(bool, True, doc="solve the heat equation (staggered)"),
+        "conduction": Key(bool, True, doc="conduct heat (false: adiabatic, the plastic heat is "
+                                          "generated but not conducted)"),
         "rate_dependent": Key(bool, True, doc="Johnson–Cook rate term"),
         # false: the run stops (NumericalFailure kind "self_contact", with the travel) when two parts
         # of the workpiece boundary come within h_min of each other (the chip landing on the uncut
@@ -328,6 +330,10 @@ class Scene:
         mat = base.replace(**over) if over else base
         if not self.data["physics"]["rate_dependent"]:
             mat = mat.rate_independent()
+        if not self.data["physics"]["conduction"]:
+            # adiabatic: the plastic heat stays where it is made (the heat step keeps its source
+            # and capacity; with k = 0 its stable step is unbounded, so it is never sub-cycled)
+            mat = mat.replace(conductivity=0.0)
         return mat
 
     def to_toml(self) -> str:
