@@ -76,6 +76,8 @@ conform_max_piece_hmin = 2.0      # boundary segments shorter than this are not 
 [explicit]
 cfl = 0.8                         # C of Eq. 69, in (0, 1]
 time_step_rule = "min"            # "min" of paper (Eq. 69) and global estimates, "paper", "global" or "element"
+mass_scaling = 1.0                # factor f on the inertial (lumped) mass, in [1, 1e4]; the step grows by sqrt(f), rho*c stays; explicit only (paper: none)
+mass_scaling_kinetic_limit = 0.01 # with mass_scaling > 1: stop when the chip's kinetic energy exceeds this fraction of the internal energy, in (0, 1]
 
 [implicit]
 steps_per_mm = 2500               # time steps per mm of tool travel (paper Table 3: 2500)

@@ -103,9 +103,9 @@ def available_memory() -> float | None:
 def estimate(scene: Scene, scheme: str | None = None) -> Estimate:
     """Particles, steps, wall time and memory of a run of ``scene`` (``scheme`` overrides
     ``[scheme] name``). The explicit step is the stable step of the initial mesh
-    (:func:`~pfem_skfem.integrators.stable_time_step` with the scene's cfl and rule); the mesh
-    refines in the chip towards h_min, so the real step is smaller (0.63× on the demo); the
-    calibrated cost per step absorbs that.
+    (:func:`~pfem_skfem.integrators.stable_time_step` with the scene's cfl, rule and mass
+    scaling); the mesh refines in the chip towards h_min, so the real step is smaller (0.63× on
+    the demo); the calibrated cost per step absorbs that.
     Raises :class:`OutOfMemory` before building a cloud that would not fit."""
     sc = scene.data
     scheme = scheme or sc["scheme"]["name"]
@@ -128,7 +128,8 @@ def estimate(scene: Scene, scheme: str | None = None) -> Estimate:
         problem = Problem(tri, scene.material(), formulation=sc["scheme"]["formulation"],
                           thermal=sc["physics"]["thermal"], rate_dependent=sc["physics"]["rate_dependent"])
         dt = stable_time_step(problem, state.x, cfl=sc["explicit"]["cfl"],
-                              rule=sc["explicit"]["time_step_rule"]).used
+                              rule=sc["explicit"]["time_step_rule"],
+                              mass_scaling=sc["explicit"]["mass_scaling"]).used
         cost = EXPLICIT_S_PER_PARTICLE_STEP
     else:
         dt = 1.0 / (sc["implicit"]["steps_per_mm"] * scene.speed)

@@ -202,6 +202,19 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "cfl": Key(float, 0.8, 0.0, 1.0, lo_open=True, doc="C of Eq. 69"),
         "time_step_rule": Key(str, "min", choices=("min", "paper", "global", "element"),
                               doc="stable-step rule (min of paper and global estimates by default)"),
+        # Mass scaling (issue 14): the inertial mass only, so the stable step grows by √f while
+        # the heat capacity ρc of the thermal step stays physical. The paper (Sect. 7.1) did not
+        # use it: "it can change the results completely due to the significant increase in the
+        # chip inertia"; validation/results/mass_scaling.md measures how much.
+        "mass_scaling": Key(float, 1.0, 1.0, 1e4,
+                            doc="factor f on the explicit lumped (inertial) mass, not on ρc; the "
+                                "stable step grows by √f (1 = none; explicit only)"),
+        # the guard of a scaled run (cutting/inertia_guard.py): chip kinetic energy (scaled mass)
+        # over the internal energy of the workpiece; measured in validation/results/mass_scaling.md
+        "mass_scaling_kinetic_limit": Key(float, 0.01, 0.0, 1.0, lo_open=True,
+                                          doc="with mass_scaling > 1, the run stops when the chip's "
+                                              "kinetic energy exceeds this fraction of the internal "
+                                              "energy (tool work less kinetic energy)"),
     },
     "implicit": {
         "steps_per_mm": Key(float, 2500.0, 0.0, None, lo_open=True, doc="time steps per mm of travel"),

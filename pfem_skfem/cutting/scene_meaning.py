@@ -27,11 +27,18 @@ def check_meaning(scene: "Scene") -> None:
 
 
 def check_formulation(data: dict, scheme: str) -> None:
-    """Refuse a formulation the scheme does not have: the averaged nodal pressure is explicit only
-    (its pressure is a nodal average, not an unknown of the implicit Newton system)."""
+    """Refuse what the scheme does not have: the averaged nodal pressure is explicit only (its
+    pressure is a nodal average, not an unknown of the implicit Newton system), and so is mass
+    scaling (the implicit step is not limited by the mass: scaling it would only change the
+    answer, so it is refused rather than ignored)."""
     if data["scheme"]["formulation"] == "nodal_pressure" and scheme == "implicit":
         raise SceneError("[scheme] formulation = 'nodal_pressure' runs with the explicit scheme only "
                          "(name = 'explicit'); the implicit scheme takes 'mixed' or 'irreducible'")
+    f = data["explicit"]["mass_scaling"]
+    if f != 1.0 and scheme == "implicit":
+        raise SceneError(f"[explicit] mass_scaling = {f!r} applies to the explicit scheme only: the "
+                         f"implicit scheme must run with mass_scaling = 1 (its step is not limited "
+                         f"by the mass)")
 
 
 def _check_cadences(data: dict) -> None:
@@ -88,6 +95,14 @@ def scene_warnings(scene: "Scene") -> list[str]:
         out.append(f"[tool] radius_mm = {tl['radius_mm']!r} >= [cut] depth_mm = {cut['depth_mm']!r}: "
                    f"only the tip arc meets the workpiece, the rake face never touches the chip "
                    f"(a ploughing, not a cutting, case)")
+    ex = scene.data["explicit"]
+    if ex["mass_scaling"] > 1.0 and scene.data["scheme"]["name"] == "explicit":
+        out.append(f"[explicit] mass_scaling = {ex['mass_scaling']:g}: the chip carries "
+                   f"{ex['mass_scaling']:g} times its physical inertia (the paper did not scale the "
+                   f"mass: it can change the results); the run stops when the chip's kinetic energy "
+                   f"exceeds [explicit] mass_scaling_kinetic_limit = "
+                   f"{ex['mass_scaling_kinetic_limit']:g} of the internal energy "
+                   f"(validation/results/mass_scaling.md)")
     return out
 
 

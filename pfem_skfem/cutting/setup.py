@@ -146,12 +146,14 @@ def build_mesh_objects(scene: Scene, material: JohnsonCook, state: State, triang
     timed = TimedContact(contact, wall)
     assembly = sc["scheme"]["assembly"]
     if sc["scheme"]["name"] == "explicit":
+        f = sc["explicit"]["mass_scaling"]
         est = explicit.stable_time_step(problem, x, cfl=sc["explicit"]["cfl"],
-                                        rule=sc["explicit"]["time_step_rule"])
+                                        rule=sc["explicit"]["time_step_rule"], mass_scaling=f)
         # Belytschko's balance is judged against the energy of the whole run (the tool's work
         # so far), not against the few steps of work on this mesh
         integrator = explicit.ExplicitIntegrator(problem, state, est.used, contact=timed,
-                                                 energy_scale_floor=tool_work_mJ, assembly=assembly)
+                                                 energy_scale_floor=tool_work_mJ, assembly=assembly,
+                                                 mass_scaling=f)
         return MeshObjects(problem, boundary, integrator, est.used, est)
     imp = sc["implicit"]
     opts = implicit.NewtonOptions(tol=imp["tolerance"], correction_tol=imp["correction_tolerance"],

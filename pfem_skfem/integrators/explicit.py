@@ -30,7 +30,13 @@ added to a_n and (retroactively) h/2·a_corr to v_n, which in the central-differ
 the node by h²·a_corr, exactly onto the tool surface. The contact force of the step is m·a_corr.
 
 Stability (:mod:`.stable_step`): the step is the smaller of Eq. 69 and the global eigenvalue bound
-of the mesh. An energy-balance check (Belytschko, Liu & Moran, Sect. 6.2.3) stops a run whose step
+of the mesh.
+
+Mass scaling (opt-in, ``mass_scaling = f``): the lumped mass M_L is f times the physical one in
+Eqs. 72–73, the contact force m·a_corr and the kinetic energy of the energy balance, so the stable
+step grows by √f; gravity keeps the physical weight (ρ b, not fρ b), the heat capacity ρc of
+Eq. 75 is not scaled. The chip then carries f times its physical inertia (the paper's warning);
+:mod:`pfem_skfem.cutting.inertia_guard` watches its kinetic energy. An energy-balance check (Belytschko, Liu & Moran, Sect. 6.2.3) stops a run whose step
 was too large before it produces garbage.
 
 Assembly: ``assembly="kernels"`` (default) runs the step as a few compiled passes
@@ -93,13 +99,19 @@ class ExplicitIntegrator:
     energy_scale_floor
         Lower bound (mJ) of the energy scale the balance is judged against
         (:meth:`.energy_balance.EnergyBalance.check`).
+    mass_scaling
+        Factor f ≥ 1 on the lumped inertial mass (module docstring); 1 (default) is the
+        unscaled scheme, bit for bit.
     """
 
     def __init__(self, problem: Problem, state: State, dt: float, *, contact: ExplicitContact | None = None,
                  energy_tolerance: float = 0.05, lagged_pressure: bool = False,
-                 assembly: str = "kernels", energy_scale_floor: float = 0.0):
+                 assembly: str = "kernels", energy_scale_floor: float = 0.0, mass_scaling: float = 1.0):
         if not dt > 0.0:
             raise ValueError(f"dt must be > 0, got {dt}")
+        if not mass_scaling >= 1.0:
+            raise ValueError(f"mass_scaling must be >= 1, got {mass_scaling}")
+        self.mass_scaling = float(mass_scaling)
         self.assembly = thermal_ops.check_assembly(assembly)
         self.problem = problem
         self.dt = float(dt)
@@ -108,7 +120,10 @@ class ExplicitIntegrator:
         t = problem.triangles
         self.nnodes = state.x.shape[0]
         self.dV0 = problem.reference_volumes(state)
-        rho = problem.material.density
+        # the inertial density fρ (f = 1: ρ itself, bit for bit); the heat capacity keeps ρc
+        rho = problem.material.density * self.mass_scaling
+        # body force per unit of the scaled mass: fρ·(b/f) is the physical weight ρb
+        self._b_scaled = problem.body_force / self.mass_scaling
         # Lagrangian lumped mass: ρ dV₀/3 per vertex (row-sum of the consistent P1 mass)
         if self.assembly == "kernels":
             self.mass = lumped_mass(self.dV0, t, rho, self.nnodes)
@@ -132,7 +147,7 @@ class ExplicitIntegrator:
         # the free DOFs only: the supports' own motion is imposed, their reaction does the work.
         self._mass_free = np.repeat(self.mass, 2) * self.free
         self._f_int_prev = self._internal_force(state.x, state.stress)
-        self._f_ext_prev = self._external_with_reaction(self._f_int_prev, self.mass[:, None] * problem.body_force)
+        self._f_ext_prev = self._external_with_reaction(self._f_int_prev, self.mass[:, None] * self._b_scaled)
         self.balance = EnergyBalance(self.kinetic_energy(state.v), state.x.shape, energy_tolerance,
                                      energy_scale_floor, self.dt)
         if self.assembly == "kernels":
@@ -160,7 +175,7 @@ class ExplicitIntegrator:
         self._heat_load = np.empty(nn)
         self._heat_cond = np.empty(nn)
         self._dir_dofs = np.ascontiguousarray(self.dir_dofs, dtype=np.int64)
-        self._body_force = np.ascontiguousarray(problem.body_force, dtype=float)
+        self._body_force = np.ascontiguousarray(self._b_scaled, dtype=float)
         # internal / external force of the last two steps (energy balance), swapped every step
         self._f_int_bufs = (np.array(self._f_int_prev), np.empty((nn, 2)))
         self._f_ext_bufs = (np.array(self._f_ext_prev), np.empty((nn, 2)))
@@ -259,7 +274,7 @@ class ExplicitIntegrator:
             sigma = rm.cauchy
         # 5. acceleration (Eq. 72)
         f_int = self._internal_force(x_new, sigma, F)
-        f_ext = self.mass[:, None] * p.body_force[None, :]
+        f_ext = self.mass[:, None] * self._b_scaled[None, :]
         a_new = (f_ext - f_int) / self.mass[:, None]
         af = a_new.reshape(-1)
         af[self.dir_dofs] = 0.0
@@ -401,11 +416,11 @@ class ExplicitIntegrator:
 def evolve(problem: Problem, state: State, dt: float, nsteps: int, *,
            contact: ExplicitContact | None = None, energy_tolerance: float = 0.05,
            lagged_pressure: bool = False, assembly: str = "kernels",
-           energy_scale_floor: float = 0.0) -> Iterator[State]:
+           energy_scale_floor: float = 0.0, mass_scaling: float = 1.0) -> Iterator[State]:
     """Generator: yield the state after each of ``nsteps`` central-difference steps of size ``dt``.
 
-    ``assembly`` selects the compiled kernels (default) or the scikit-fem forms
-    (:class:`ExplicitIntegrator`).
+    ``assembly`` selects the compiled kernels (default) or the scikit-fem forms, ``mass_scaling``
+    the factor on the inertial mass (:class:`ExplicitIntegrator`).
 
     >>> # for s in evolve(problem, state0, dt, 1000): ...
     """
@@ -413,7 +428,7 @@ def evolve(problem: Problem, state: State, dt: float, nsteps: int, *,
         raise ValueError(f"nsteps must be >= 0, got {nsteps}")
     stepper = ExplicitIntegrator(problem, state, dt, contact=contact, energy_tolerance=energy_tolerance,
                                  lagged_pressure=lagged_pressure, assembly=assembly,
-                                 energy_scale_floor=energy_scale_floor)
+                                 energy_scale_floor=energy_scale_floor, mass_scaling=mass_scaling)
     s = state
     for _ in range(nsteps):
         s = stepper.step(s)

@@ -9,7 +9,10 @@ explicit scheme uses the smaller of Eq. 69 and the global one unless asked for a
 
 The element matrices are the compiled ones of :mod:`pfem_skfem.fem.element_matrices` (the elastic
 stiffness is the material stiffness with the isotropic moduli), the lumped masses the row-sum
-lumping ρ·A/3 per vertex of :func:`pfem_skfem.fem.lumped_mass`.
+lumping ρ·A/3 per vertex of :func:`pfem_skfem.fem.lumped_mass`. A mass-scaled run (factor f on
+the inertial mass, ``[explicit] mass_scaling``) passes f: every estimate then sees the density
+f·ρ, Eq. 69's wave speed √(E/(fρ)) and the eigenvalue bounds the scaled lumped mass, so each
+grows by √f exactly (the heat step of :func:`thermal_stable_step` does not: ρc is not scaled).
 
 Units: s, mm, t/mm³, MPa.
 """
@@ -85,7 +88,8 @@ def global_max_frequency(x: np.ndarray, t: np.ndarray, lam: float, mu: float, rh
     return float(np.sqrt(max(lam_max, 0.0)))
 
 
-def stable_time_step(problem: Problem, x: np.ndarray, cfl: float = 0.8, rule: str = "min") -> StableStep:
+def stable_time_step(problem: Problem, x: np.ndarray, cfl: float = 0.8, rule: str = "min",
+                     mass_scaling: float = 1.0) -> StableStep:
     """Stable central-difference step on the mesh at positions ``x``.
 
     Parameters
@@ -97,19 +101,25 @@ def stable_time_step(problem: Problem, x: np.ndarray, cfl: float = 0.8, rule: st
         above the true limit; ``"paper"``: Eq. 69 only (can be unstable: it ignores that the
         dilatational wave is ≈1.16× faster than √(E/ρ) at ν = 0.3); ``"global"``; ``"element"``
         (the conservative element bound).
+    mass_scaling
+        Factor f ≥ 1 on the inertial mass (the explicit integrator's ``mass_scaling``): the
+        density of every estimate is f·ρ (t/mm³), so each step is √f times the unscaled one.
     """
     if not 0.0 < cfl <= 1.0:
         raise ValueError(f"cfl must lie in (0, 1], got {cfl}")
     if rule not in ("min", "paper", "element", "global"):
         raise ValueError(f"rule must be 'min', 'paper', 'global' or 'element', got {rule!r}")
+    if not mass_scaling >= 1.0:
+        raise ValueError(f"mass_scaling must be >= 1, got {mass_scaling}")
     mat = problem.material
+    rho = mat.density * mass_scaling
     t = problem.triangles
     edges = np.concatenate([t[:, [0, 1]], t[:, [1, 2]], t[:, [2, 0]]])
     l_min = float(np.min(np.linalg.norm(x[edges[:, 0]] - x[edges[:, 1]], axis=1)))
-    h_paper = cfl * l_min / np.sqrt(mat.E / mat.density)
-    omega = element_max_frequency(x, t, mat.lame_lambda, mat.mu, mat.density)
+    h_paper = cfl * l_min / np.sqrt(mat.E / rho)
+    omega = element_max_frequency(x, t, mat.lame_lambda, mat.mu, rho)
     h_elem = cfl * 2.0 / float(omega.max())
-    h_glob = cfl * 2.0 / global_max_frequency(x, t, mat.lame_lambda, mat.mu, mat.density)
+    h_glob = cfl * 2.0 / global_max_frequency(x, t, mat.lame_lambda, mat.mu, rho)
     used = {"min": min(h_paper, h_glob), "paper": h_paper, "element": h_elem, "global": h_glob}[rule]
     return StableStep(paper=h_paper, element=h_elem, global_=h_glob, used=used, min_distance=l_min,
                       rule=rule)
