@@ -98,6 +98,12 @@ class Counters:
     melt_nodes_max: int = 0
     melt_first_travel_mm: float | None = None
     melt_last_travel_mm: float | None = None
+    #: the peak of the chip's kinetic over the internal energy (:mod:`.inertia_guard`), the travel
+    #: (mm) where it was seen (None: no chip yet), the chip kinetic and internal energy there (mJ)
+    inertia_peak_ratio: float = 0.0
+    inertia_peak_travel_mm: float | None = None
+    inertia_peak_chip_ke_mJ: float = 0.0
+    inertia_peak_internal_mJ: float = 0.0
 
 
 def write_checkpoint(path: Path, state: State, x0: np.ndarray, triangles: np.ndarray,

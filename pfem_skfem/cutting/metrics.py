@@ -15,7 +15,8 @@ from ..fem import State
 from ..io import SUMMARY_UNITS, read_forces, round_to_resolution, run_metadata, steady_value, von_mises
 from .checkpoint import Counters
 
-__all__ = ["chip_thickness", "chip", "steady_forces", "track_maxima", "melting", "summary"]
+__all__ = ["chip_thickness", "chip_particles", "chip", "steady_forces", "track_maxima", "melting",
+           "inertia", "summary"]
 
 
 def chip_thickness(gaps: np.ndarray, max_hole: float) -> float:
@@ -30,19 +31,25 @@ def chip_thickness(gaps: np.ndarray, max_hole: float) -> float:
     return float(g[holes[0]] if holes.size else g[-1])
 
 
+def chip_particles(x: np.ndarray, x0: np.ndarray, height: float, depth: float) -> np.ndarray:
+    """Mask (nnodes,) of the chip: particles that started in the cut layer (y₀ > H − d) and now
+    lie more than d/4 above the original surface y = H (elastic bulging of the free surface is
+    ~µm). Positions ``x``, start positions ``x0`` (nnodes, 2), ``height`` H, ``depth`` d in mm."""
+    return (x0[:, 1] > height - depth) & (x[:, 1] > height + 0.25 * depth)
+
+
 def chip(x: np.ndarray, x0: np.ndarray, tool: Tool, height: float, depth: float,
          spacing: float) -> dict:
     """Chip indicators: particles lifted above the original top surface, and chip thickness.
 
-    A chip particle is one that started in the cut layer (y₀ > H − d) and now lies more than
-    d/4 above the original surface y = H (elastic bulging of the free surface is ~µm). The
-    thickness is measured from the ``tool`` (at the time of ``x``), over the chip particles in the
-    band H + d/2 < y < H + 3d/2 (where the chip has left the shear zone), by :func:`chip_thickness`
-    with holes up to twice the initial particle ``spacing`` (a curled chip crosses the band twice:
-    only the leg at the tool counts); ``None`` while the chip has not grown that high.
+    The chip particles are those of :func:`chip_particles`. The thickness is measured from the
+    ``tool`` (at the time of ``x``), over the chip particles in the band H + d/2 < y < H + 3d/2
+    (where the chip has left the shear zone), by :func:`chip_thickness` with holes up to twice
+    the initial particle ``spacing`` (a curled chip crosses the band twice: only the leg at the
+    tool counts); ``None`` while the chip has not grown that high.
     """
     H, d = height, depth
-    lifted = (x0[:, 1] > H - d) & (x[:, 1] > H + 0.25 * d)
+    lifted = chip_particles(x, x0, H, d)
     band = lifted & (x[:, 1] > H + 0.5 * d) & (x[:, 1] < H + 1.5 * d)
     thickness = None
     if band.any():
@@ -101,6 +108,17 @@ def melting(c: Counters, s: State, T_melt: float) -> dict:
     return out
 
 
+def inertia(c: Counters, explicit: dict, scheme: str) -> dict:
+    """The chip inertia of a run (:mod:`.inertia_guard`): the mass scaling factor (1 for the
+    implicit scheme), the guard's limit (None where it is off: f = 1 or implicit) and the peak of
+    the chip's kinetic over the internal energy, with its travel (mm), the chip kinetic energy and
+    the internal energy there (mJ); ``explicit`` is the scene's ``[explicit]`` section."""
+    f = explicit["mass_scaling"] if scheme == "explicit" else 1.0
+    return {"mass_scaling": f, "kinetic_limit": explicit["mass_scaling_kinetic_limit"] if f > 1.0 else None,
+            "peak_chip_kinetic_ratio": c.inertia_peak_ratio, "peak_travel_mm": c.inertia_peak_travel_mm,
+            "peak_chip_kinetic_mJ": c.inertia_peak_chip_ke_mJ, "peak_internal_mJ": c.inertia_peak_internal_mJ}
+
+
 def summary(run, status: str) -> dict:
     """The summary of a :class:`~pfem_skfem.cutting.run.CuttingRun` (written as ``summary.json``).
 
@@ -113,6 +131,7 @@ def summary(run, status: str) -> dict:
         "scheme": run.scheme,
         "formulation": sc["scheme"]["formulation"],
         "assembly": sc["scheme"]["assembly"],
+        "mass_scaling": sc["explicit"]["mass_scaling"] if run.scheme == "explicit" else 1.0,
         "cutting_speed_m_s": sc["cut"]["speed_m_s"],
         "travel_mm": round_to_resolution(run.travel, sc["output"]["force_every_mm"]),
         "time_s": s.t,
@@ -136,6 +155,7 @@ def summary(run, status: str) -> dict:
         "above_melting": melting(c, s, run.material.T_melt),
         "chip": chip(s.x, run.x0, run.tool0.position(s.t), sc["workpiece"]["height_mm"],
                      sc["cut"]["depth_mm"], sc["mesh"]["spacing_fine_mm"]),
+        "inertia": inertia(c, sc["explicit"], run.scheme),
     }
     if run.scheme == "implicit":
         out["newton_iterations_per_step"] = c.newton_iterations / max(c.implicit_steps, 1)

@@ -38,10 +38,11 @@ from ..contact import tool_forces
 from ..fem import State
 from ..integrators import NumericalFailure
 from ..pfem import RemeshCadence
-from . import checkpoint, metrics, setup
+from . import checkpoint, inertia_guard, metrics, setup
 from .checkpoint import RunFolderError, prepare_run_folder
 from .remeshing import remesh_state
 from .scene import Scene, parse_scene
+from .scene_meaning import check_formulation
 
 __all__ = ["CuttingRun", "RunFailure", "RunFolderError", "run_scene", "resume_run"]
 
@@ -79,6 +80,7 @@ class CuttingRun:
             if scheme not in ("explicit", "implicit"):
                 raise ValueError(f"scheme must be 'explicit' or 'implicit', got {scheme!r}")
             scene.data["scheme"]["name"] = scheme
+        check_formulation(scene.data, scene.data["scheme"]["name"])  # judged for the override too
         self.scene, sc = scene, scene.data
         self.out = Path(out_dir)
         if _resume is None:
@@ -372,6 +374,7 @@ class CuttingRun:
         the progress line while there are any)."""
         travel = self.V * s.t
         self._melt_nodes = metrics.track_maxima(self.c, s, T_melt=self.material.T_melt, travel=travel)
+        inertia_guard.check(self, s)   # chip kinetic / internal energy; stops a mass-scaled run
         if self._melt_nodes and not self._melt_warned:
             self._melt_warned = True
             log.warning("%d node(s) above the melt temperature %g K at %.4g mm of travel (max %.0f K):"

@@ -9,12 +9,14 @@ __all__ = ["NumericalFailure", "FAILURE_KINDS"]
 #: Newton did not converge after its step cuts: likewise), ``energy`` (the explicit energy balance
 #: is violated: an unstable step, which a new mesh would only hide), ``nan`` (a non-finite field),
 #: ``contact`` (a particle was lost through the tool), ``remesh`` (the cloud could not be
-#: triangulated).
-FAILURE_KINDS = ("inversion", "newton", "energy", "nan", "contact", "remesh")
+#: triangulated), ``inertia`` (a mass-scaled run whose chip carries more kinetic energy than its
+#: guard allows: the result is the artificial inertia's, and no new mesh changes that).
+FAILURE_KINDS = ("inversion", "newton", "energy", "nan", "contact", "remesh", "inertia")
 
 
 class NumericalFailure(RuntimeError):
-    """A run went numerically wrong (NaN, inverted element, Newton failure, instability).
+    """A run went numerically wrong (NaN, inverted element, Newton failure, instability, or
+    a mass-scaled chip too heavy to trust).
 
     Parameters
     ----------

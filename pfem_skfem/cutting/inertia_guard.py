@@ -1,0 +1,80 @@
+"""The guard of a mass-scaled run: the chip's kinetic energy against the workpiece's internal energy.
+
+Mass scaling (``[explicit] mass_scaling = f``) multiplies the inertia of every particle by f so
+that the explicit step grows by √f; the paper (Sect. 7.1) did not use it because "it can change
+the results completely due to the significant increase in the chip inertia". The measure of that
+inertia judged here is
+
+    r = KE_chip / E_int,   KE_chip = ½ Σ_chip m_f |v|²,   E_int = W_tool − KE
+
+with m_f = f ρ dV₀/3 per vertex (the scaled lumped mass: the artificial inertia is what is
+judged), the chip the particles of :func:`~.metrics.chip_particles`, W_tool the tool's work so
+far and KE the kinetic energy of the whole workpiece, so that E_int is the internal energy
+(elastic and plastic work; with friction, frictional heat too) by the energy balance that the
+explicit scheme checks. Chip material leaves the shear zone at the chip speed v_c, so in a
+steady cut r tends to f ρ d v_c² / (2 F_c): its kinetic energy flux over the tool's power
+(d the depth of cut, F_c the cutting force per mm of thickness), the same order as the share of
+F_c spent on turning the chip's momentum.
+
+:func:`check` runs wherever the driver tracks the field maxima (every remesh, frame and the final
+state). It records the peak of r in the run's counters (``summary.json``: ``inertia``,
+:func:`~.metrics.inertia`) for every run (unscaled and implicit ones
+too, f = 1: the physical chip inertia, for comparison) and, with f > 1, stops the run with a
+:class:`~pfem_skfem.integrators.NumericalFailure` of kind ``"inertia"`` when r exceeds
+``[explicit] mass_scaling_kinetic_limit`` (validation/results/mass_scaling.md measured it).
+
+Units: mJ (= N·mm) per mm of thickness, mm, t/mm³.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..fem import State, lumped_mass
+from ..integrators import NumericalFailure
+from .metrics import chip_particles
+
+__all__ = ["chip_kinetic_ratio", "check"]
+
+
+def chip_kinetic_ratio(run, s: State) -> tuple[float, float, float]:
+    """(r, KE_chip, E_int) of state ``s`` on the run's current mesh (module docstring), in
+    (1, mJ, mJ); r = 0 without a chip, ∞ for a chip that moves while E_int ≤ 0."""
+    sc = run.scene.data
+    f = sc["explicit"]["mass_scaling"] if run.scheme == "explicit" else 1.0
+    n = s.x.shape[0]
+    m = lumped_mass(run.problem.reference_volumes(s), run.triangles, f * run.material.density, n)
+    ke_node = 0.5 * m * np.einsum("ij,ij->i", s.v, s.v)
+    chip = chip_particles(s.x, run.x0, sc["workpiece"]["height_mm"], sc["cut"]["depth_mm"])
+    ke_chip = float(ke_node[chip].sum())
+    e_int = run.c.tool_work_mJ - float(ke_node.sum())
+    if ke_chip == 0.0:
+        return 0.0, 0.0, e_int
+    return (ke_chip / e_int if e_int > 0.0 else float("inf")), ke_chip, e_int
+
+
+def check(run, s: State) -> float:
+    """Record r of ``s`` in ``run.c`` (peak, and where); stop a mass-scaled run above its limit.
+
+    Raises
+    ------
+    NumericalFailure
+        kind ``"inertia"``, with ``s`` as the last good state, when ``[explicit] mass_scaling``
+        > 1 and r > ``[explicit] mass_scaling_kinetic_limit``.
+    """
+    r, ke_chip, e_int = chip_kinetic_ratio(run, s)
+    c, travel = run.c, run.V * s.t
+    if r > c.inertia_peak_ratio:
+        c.inertia_peak_ratio, c.inertia_peak_travel_mm = r, travel
+        c.inertia_peak_chip_ke_mJ, c.inertia_peak_internal_mJ = ke_chip, e_int
+    ex = run.scene.data["explicit"]
+    f, limit = ex["mass_scaling"], ex["mass_scaling_kinetic_limit"]
+    if run.scheme == "explicit" and f > 1.0 and r > limit:
+        raise NumericalFailure(
+            f"chip inertia: the chip's kinetic energy {ke_chip:.3e} mJ is {r:.3g} of the internal "
+            f"energy {e_int:.3e} mJ at {travel:.4g} mm of travel, above [explicit] "
+            f"mass_scaling_kinetic_limit = {limit:g} with [explicit] mass_scaling = {f:g}: the "
+            f"result would be the artificial inertia's; lower mass_scaling", kind="inertia",
+            step=s.step, time=s.t, last_good=s)
+    return r
+
