@@ -168,3 +168,21 @@ def test_factor_one_is_the_default_bit_for_bit_and_never_guarded(tmp_path):
         np.testing.assert_array_equal(getattr(b.state, field), getattr(a.state, field), err_msg=field)
     assert sb["inertia"] == sa["inertia"] and sa["inertia"]["kinetic_limit"] is None
     assert 0.0 < sa["inertia"]["peak_chip_kinetic_ratio"] < 1e-3
+
+
+def test_the_quick_sweep_scales_the_steps_and_the_chip_inertia_with_the_factor(tmp_path):
+    """``validation/mass_scaling.py --quick`` (5 m/s, 0.04 mm, f = 1 and 100): the explicit step is
+    √f = 10× longer on the same first mesh (steps measured 7642 / 796 = 9.6; the meshes then part a
+    little), the chip's kinetic ratio r grows as f (measured 118×: the heavier chip's velocity
+    is not quite the same), and F_c stays within 3 % (measured +0.4 %; its sampling error over this
+    0.02 mm window is ±4 %). The full sweep is validation/results/mass_scaling.md."""
+    import validation_scripts
+
+    mod = validation_scripts.load("mass_scaling")
+    results = mod.run(quick=True, out=tmp_path)
+    one, hundred = results["rows"][5.0]
+    assert one["status"] == hundred["status"] == "completed"
+    assert 8.0 < one["steps"] / hundred["steps"] < 12.0
+    assert 50.0 < hundred["peak_ratio"] / one["peak_ratio"] < 200.0
+    assert abs(hundred["dFc"]) < 0.03
+    assert "## 5 m/s" in mod.table(results)
