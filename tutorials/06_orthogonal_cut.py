@@ -366,6 +366,7 @@ print(f"  check: max von Mises in the file {np.max(mesh.cell_data['von_mises'][0
 # | `mesh.h_min_mm` (demo 0.01, paper 0.004) | more particles near the tip; the explicit stable step ∝ h_min | a resolved tip radius (0.025 mm) and contact; fewer particles lost through the tool |
 # | `implicit.steps_per_mm` (demo and paper 2500) | implicit cost ∝ steps (fewer Newton iterations each) | time accuracy; fewer Newton failures and step cuts, smaller penalty penetration |
 # | `explicit.cfl` (0.8) / `explicit.time_step_rule` (`min`) | explicit cost ∝ 1/C; `min` is the most cautious rule | stability margin; `paper` (Eq. 69) or `element` take larger steps on good meshes |
+# | `explicit.mass_scaling` (1, paper: none) | explicit cost ∝ 1/√f: *larger* is cheaper | nothing: it buys speed at the price of f times the chip's inertia; safe while the guard's chip kinetic / internal energy stays below 0.01 (f ≲ 1600 at 1 m/s, ≲ 100 at 5 m/s: `validation/results/mass_scaling.md`) |
 # | `remesh.every_mm` (0.002) | one Delaunay + transfer per remesh | element quality; less diffusion of the transferred fields if *less* frequent |
 # | `scheme.formulation` (`mixed`) | `mixed` adds the pressure field and the PPP stabilization | no volumetric locking: `irreducible` is cheaper but over-predicts F_c by ~6 % and its pressure oscillates (Sect. 7.5) |
 # | `physics.thermal` (true) | one staggered heat solve per step | thermal softening: lower forces, the temperature field; `false` is isothermal |

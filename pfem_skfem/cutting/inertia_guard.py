@@ -11,17 +11,21 @@ with m_f = f ρ dV₀/3 per vertex (the scaled lumped mass: the artificial inert
 judged), the chip the particles of :func:`~.metrics.chip_particles`, W_tool the tool's work so
 far and KE the kinetic energy of the whole workpiece, so that E_int is the internal energy
 (elastic and plastic work; with friction, frictional heat too) by the energy balance that the
-explicit scheme checks. Chip material leaves the shear zone at the chip speed v_c, so in a
-steady cut r tends to f ρ d v_c² / (2 F_c): its kinetic energy flux over the tool's power
-(d the depth of cut, F_c the cutting force per mm of thickness), the same order as the share of
-F_c spent on turning the chip's momentum.
+explicit scheme checks. Chip material moves with the tool (V) and up its rake face at
+v_c = V d/t_c, so in a steady cut r tends to f ρ d (V² + v_c²) / (2 F_c): the chip's kinetic
+energy flux over the tool's power (d the depth of cut, t_c the chip thickness, F_c the cutting
+force per mm of thickness). The measured peak is 1.3–2.3× that estimate (start-up, vibration);
+r grows as f V², and so does the share of the forces spent on the chip's momentum.
 
 :func:`check` runs wherever the driver tracks the field maxima (every remesh, frame and the final
 state). It records the peak of r in the run's counters (``summary.json``: ``inertia``,
-:func:`~.metrics.inertia`) for every run (unscaled and implicit ones
-too, f = 1: the physical chip inertia, for comparison) and, with f > 1, stops the run with a
+:func:`~.metrics.inertia`) for every run, unscaled and implicit ones too (f = 1: the physical
+chip inertia, for comparison), and with f > 1 stops the run with a
 :class:`~pfem_skfem.integrators.NumericalFailure` of kind ``"inertia"`` when r exceeds
-``[explicit] mass_scaling_kinetic_limit`` (validation/results/mass_scaling.md measured it).
+``[explicit] mass_scaling_kinetic_limit`` (default 0.01: on the reduced cut at 1 and 5 m/s no
+run with r ≤ 0.011 changed the forces or the chip beyond noise, r = 0.03 moved F_f by 6.8 %;
+validation/results/mass_scaling.md). A stop, not a warning: such a run's forces are the
+artificial inertia's, a null result.
 
 Units: mJ (= N·mm) per mm of thickness, mm, t/mm³.
 """

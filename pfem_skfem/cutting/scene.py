@@ -209,8 +209,11 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "mass_scaling": Key(float, 1.0, 1.0, 1e4,
                             doc="factor f on the explicit lumped (inertial) mass, not on ρc; the "
                                 "stable step grows by √f (1 = none; explicit only)"),
-        # the guard of a scaled run (cutting/inertia_guard.py): chip kinetic energy (scaled mass)
-        # over the internal energy of the workpiece; measured in validation/results/mass_scaling.md
+        # the guard of a scaled run (cutting/inertia_guard.py): r = chip kinetic energy (scaled
+        # mass) over the internal energy. On the reduced cut at 1 and 5 m/s (f = 1 to 1e4,
+        # validation/results/mass_scaling.md) no run with r <= 0.011 moved F_c, F_f or the chip
+        # beyond the implicit run's distance plus 2 sigma; r = 0.03 moved F_f by +6.8 %, r = 0.11
+        # F_c by +7 %, r = 0.77 F_c by +135 %. The default stays a factor 3 below the first change.
         "mass_scaling_kinetic_limit": Key(float, 0.01, 0.0, 1.0, lo_open=True,
                                           doc="with mass_scaling > 1, the run stops when the chip's "
                                               "kinetic energy exceeds this fraction of the internal "
