@@ -30,14 +30,14 @@ added to a_n and (retroactively) h/2·a_corr to v_n, which in the central-differ
 the node by h²·a_corr, exactly onto the tool surface. The contact force of the step is m·a_corr.
 
 Stability (:mod:`.stable_step`): the step is the smaller of Eq. 69 and the global eigenvalue bound
-of the mesh.
+of the mesh. An energy-balance check (Belytschko, Liu & Moran, Sect. 6.2.3) stops a run whose step
+was too large before it produces garbage.
 
 Mass scaling (opt-in, ``mass_scaling = f``): the lumped mass M_L is f times the physical one in
 Eqs. 72–73, the contact force m·a_corr and the kinetic energy of the energy balance, so the stable
 step grows by √f; gravity keeps the physical weight (ρ b, not fρ b), the heat capacity ρc of
 Eq. 75 is not scaled. The chip then carries f times its physical inertia (the paper's warning);
-:mod:`pfem_skfem.cutting.inertia_guard` watches its kinetic energy. An energy-balance check (Belytschko, Liu & Moran, Sect. 6.2.3) stops a run whose step
-was too large before it produces garbage.
+:mod:`pfem_skfem.cutting.inertia_guard` watches its kinetic energy.
 
 Assembly: ``assembly="kernels"`` (default) runs the step as a few compiled passes
 (:mod:`.explicit_kernels`) over arrays allocated once per mesh; ``assembly="forms"`` evaluates every
