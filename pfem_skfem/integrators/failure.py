@@ -10,12 +10,15 @@ __all__ = ["NumericalFailure", "FAILURE_KINDS"]
 #: is violated: an unstable step, which a new mesh would only hide), ``nan`` (a non-finite field),
 #: ``contact`` (a particle was lost through the tool), ``remesh`` (the cloud could not be
 #: triangulated), ``self_contact`` (two parts of the workpiece boundary met, e.g. the chip landed
-#: on the uncut surface, in a run that does not model self-contact).
-FAILURE_KINDS = ("inversion", "newton", "energy", "nan", "contact", "remesh", "self_contact")
+#: on the uncut surface, in a run that does not model self-contact), ``inertia`` (a mass-scaled
+#: run whose chip carries more kinetic energy than its guard allows: the result is the artificial
+#: inertia's, and no new mesh changes that).
+FAILURE_KINDS = ("inversion", "newton", "energy", "nan", "contact", "remesh", "self_contact", "inertia")
 
 
 class NumericalFailure(RuntimeError):
-    """A run went numerically wrong (NaN, inverted element, Newton failure, instability).
+    """A run went numerically wrong (NaN, inverted element, Newton failure, instability, or
+    a mass-scaled chip too heavy to trust).
 
     Parameters
     ----------
