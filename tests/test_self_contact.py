@@ -155,3 +155,29 @@ def test_the_driver_check_stops_by_name_closer_than_h_min_and_not_farther():
         assert err.value.kind == "self_contact" and err.value.last_good is s
         assert "self-contact at 0.3000 mm of travel" in str(err.value) and "self_contact = true" in str(err.value)
         assert f"{gap:.2e} mm" in str(err.value)
+
+
+def test_a_run_stopped_by_self_contact_says_so_and_does_not_resume_into_the_same_stop(tmp_path, monkeypatch):
+    """The driver's stop end to end on a tiny demo cut, with the check forced to find a contact at
+    the first remesh (a real landing needs a millimetre of cut): the run fails by name with its
+    last good state on disk, and resuming it without modelling the contact stops again with a
+    message, not a traceback."""
+    from pfem_skfem.cutting import CuttingRun, RunFailure, load_scene, resume_run
+    from pfem_skfem.cutting import run as run_module
+    from pfem_skfem.cutting.contact_checks import check_self_contact
+    from pfem_skfem.cutting.scene import demo_scene_path
+
+    def always(s, segments, h_min, travel):
+        check_self_contact(s, segments, 1e3, travel)   # every facing pair counts
+
+    scene = load_scene(demo_scene_path())
+    scene.data["cut"]["travel_mm"] = 0.01
+    scene.data["output"].update({"plots": False, "steady_window_mm": None, "frame_every_mm": 0.005,
+                                 "checkpoint_every_mm": 0.005})
+    monkeypatch.setattr(run_module, "check_self_contact", always)
+    with pytest.raises(RunFailure, match="self-contact at"):
+        CuttingRun(scene, tmp_path / "run", scheme="explicit", progress=False).run()
+    assert "self-contact" in (tmp_path / "run" / "FAILED.txt").read_text()
+    assert (tmp_path / "run" / "checkpoint.npz").is_file() and (tmp_path / "run" / "failure.vtu").is_file()
+    with pytest.raises(RunFailure, match="cannot resume .* stops again: self-contact at"):
+        resume_run(tmp_path / "run", progress=False)

@@ -485,6 +485,9 @@ def resume_run(out_dir: str | Path, *, progress: bool = True) -> dict:
         # the checkpoint of a failed run is its last good state: continue on a fresh mesh of it
         # (the cure the run itself tries first), rather than repeating the failing step
         log.info("resuming a failed run (%s): remeshing first", failed.read_text().strip()[:200])
-        run._remesh()
+        try:
+            run._remesh()
+        except NumericalFailure as err:   # a stop no new mesh cures (self-contact, inertia): say so
+            raise RunFailure(f"cannot resume {str(out)!r}, it stops again: {err}") from err
         failed.unlink()
     return run.run()
