@@ -22,6 +22,7 @@ Usage::
     python validation/self_contact_cut.py            # the paper's mesh (10-15 min per run)
     python validation/self_contact_cut.py --quick    # the reduced mesh of reduced_cut.py (the test's setting)
     python validation/self_contact_cut.py --json
+    python validation/self_contact_cut.py --reread --out DIR   # the page again from runs made before
 
 Writes ``validation/results/self_contact_<scheme>[_quick].md`` (unless ``--no-write``) and the run folders under
 ``--out`` (default ``runs/self_contact``).
@@ -88,10 +89,33 @@ def _final_contact(run_dir: Path, h_min: float):
     return len(facing_pairs(x, seg, h_min)), (None if got is None else got[0])
 
 
+def measure(folder: Path, modelled: bool, h_min: float, travel: float, cause: str | None = None) -> dict:
+    """The numbers of one run, from its folder alone (summary, forces, checkpoint, FAILED.txt)."""
+    summary = json.loads((folder / "summary.json").read_text())
+    if cause is None and (folder / "FAILED.txt").is_file():
+        cause = (folder / "FAILED.txt").read_text().strip()
+    fc5, ff5 = _steady(folder, 0.25, 0.5)
+    fc10, ff10 = _steady(folder, 0.5, 1.0)
+    # after the landing (1.04 mm at 30 m/s): the last fifth of the travel
+    fcl, ffl = _steady(folder, 0.8 * travel, travel)
+    pairs, closest = _final_contact(folder, h_min)
+    return {
+        "self_contact": modelled, "status": summary.get("status"), "cause": cause,
+        "travel_mm": summary.get("travel_mm"), "steps": summary.get("steps"),
+        "wall_s": (summary.get("wall_time_s") or {}).get("total"),
+        "Fc_0.25_0.5": fc5, "Ff_0.25_0.5": ff5, "Fc_0.5_1": fc10, "Ff_0.5_1": ff10,
+        "Fc_late": fcl, "Ff_late": ffl, "late_window_mm": [0.8 * travel, travel],
+        "max_rel_area_change": summary.get("max_rel_area_change"),
+        "max_penetration_mm": summary.get("max_penetration_mm"),
+        "facing_pairs_end": pairs, "closest_facing_mm": closest, "h_min_mm": h_min,
+    }
+
+
 def run(quick: bool = False, out: str | Path = "runs/self_contact", scheme: str = "explicit",
-        progress: bool = False, travel: float = 1.3) -> dict:
-    """Both runs to ``travel`` mm; a dict of the measured numbers."""
-    import time
+        progress: bool = False, travel: float = 1.3, reread: bool = False) -> dict:
+    """Both runs to ``travel`` mm (or, with ``reread``, the runs already in ``out``); a dict of the
+    measured numbers."""
+    import shutil
 
     from pfem_skfem.cutting import CuttingRun, RunFailure
 
@@ -99,30 +123,15 @@ def run(quick: bool = False, out: str | Path = "runs/self_contact", scheme: str 
     res = {"quick": quick, "scheme": scheme, "travel_mm": travel, "runs": {}}
     for modelled in (False, True):
         sc = scene(quick, modelled, travel=travel)
-        h_min = sc.data["mesh"]["h_min_mm"]
         folder = out / ("modelled" if modelled else "default")
-        import shutil
-
-        shutil.rmtree(folder, ignore_errors=True)
-        tic, cpu = time.perf_counter(), time.process_time()
-        try:
-            summary = CuttingRun(sc, folder, scheme=scheme, progress=progress).run()
-            cause = None
-        except RunFailure as err:
-            summary = json.loads((folder / "summary.json").read_text())
-            cause = str(err)
-        fc5, ff5 = _steady(folder, 0.25, 0.5)
-        fc10, ff10 = _steady(folder, 0.5, 1.0)
-        pairs, closest = _final_contact(folder, h_min)
-        res["runs"]["modelled" if modelled else "default"] = {
-            "self_contact": modelled, "status": summary.get("status"), "cause": cause,
-            "travel_mm": summary.get("travel_mm"), "steps": summary.get("steps"),
-            "wall_s": time.perf_counter() - tic, "cpu_s": time.process_time() - cpu,
-            "Fc_0.25_0.5": fc5, "Ff_0.25_0.5": ff5, "Fc_0.5_1": fc10, "Ff_0.5_1": ff10,
-            "max_rel_area_change": summary.get("max_rel_area_change"),
-            "max_penetration_mm": summary.get("max_penetration_mm"),
-            "facing_pairs_end": pairs, "closest_facing_mm": closest, "h_min_mm": h_min,
-        }
+        if not reread:
+            shutil.rmtree(folder, ignore_errors=True)
+            try:
+                CuttingRun(sc, folder, scheme=scheme, progress=progress).run()
+            except RunFailure:
+                pass   # its cause is in FAILED.txt
+        res["runs"]["modelled" if modelled else "default"] = measure(
+            folder, modelled, sc.data["mesh"]["h_min_mm"], travel)
     return res
 
 
@@ -131,7 +140,7 @@ def checks(res: dict) -> list[tuple[str, bool]]:
     d, m = res["runs"]["default"], res["runs"]["modelled"]
     fin = lambda v: v is not None and v == v and 0 < v < 1e4  # noqa: E731
     return [
-        ("without self-contact the run stops by name (self-contact) before 1 mm",
+        ("without self-contact the run stops by name (self-contact) before the end of the travel",
          d["status"] != "completed" and d["cause"] is not None and "self-contact" in d["cause"]),
         ("with self-contact it completes the travel", m["status"] == "completed"
          and abs(m["travel_mm"] - res["travel_mm"]) < 1e-6),
@@ -146,19 +155,22 @@ def checks(res: dict) -> list[tuple[str, bool]]:
 def page(res: dict) -> str:
     """The results page (Markdown)."""
     d, m = res["runs"]["default"], res["runs"]["modelled"]
+    lo, hi = m["late_window_mm"]
     f = lambda v, p=1: "–" if v is None else f"{v:.{p}f}"  # noqa: E731
     mesh = "the reduced mesh of `reduced_cut.py` (h_min 0.008 mm)" if res["quick"] else "the paper's mesh (h_min 0.004 mm)"
     P = [f"# Self-contact: the 30 m/s cut to {res['travel_mm']:g} mm", "",
          f"Generated by `python validation/self_contact_cut.py{' --quick' if res['quick'] else ''}` "
          f"({res['scheme']}, {mesh}). The paper stopped this cut at 0.5 mm because the chip would touch the "
          "workpiece (Sect. 7.4).", "",
-         "| self_contact | outcome | travel (mm) | steps | wall (s) | F_c 0.25–0.5 | F_f 0.25–0.5 | F_c 0.5–1 | F_f 0.5–1 | max area change | facing pairs < h_min at the end |",
-         "|---|---|---|---|---|---|---|---|---|---|---|"]
+         f"| self_contact | outcome | travel (mm) | steps | wall (s) | F_c 0.25–0.5 | F_f 0.25–0.5 | F_c 0.5–1 | F_f 0.5–1 "
+         f"| F_c {lo:.2f}–{hi:.2f} | F_f {lo:.2f}–{hi:.2f} | max area change | facing pairs < h_min at the end |",
+         "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for name, r in (("false (default)", d), ("true", m)):
         outcome = "completed" if r["status"] == "completed" else "stopped"
         area = "–" if r["max_rel_area_change"] is None else f"{100 * r['max_rel_area_change']:.3f} %"
         P.append(f"| {name} | {outcome} | {f(r['travel_mm'], 4)} | {r['steps']} | {f(r['wall_s'], 0)} | "
                  f"{f(r['Fc_0.25_0.5'])} | {f(r['Ff_0.25_0.5'])} | {f(r['Fc_0.5_1'])} | {f(r['Ff_0.5_1'])} | "
+                 f"{f(r['Fc_late'])} | {f(r['Ff_late'])} | "
                  f"{area} | "
                  f"{r['facing_pairs_end']} |")
     pc, pf = PAPER_30[res["scheme"]]
@@ -182,8 +194,9 @@ def main(argv=None) -> int:
     ap.add_argument("--out", default="runs/self_contact")
     ap.add_argument("--travel", type=float, default=1.3, help="tool travel, mm (default 1.3)")
     ap.add_argument("--no-write", action="store_true")
+    ap.add_argument("--reread", action="store_true", help="rebuild the page from the runs in --out")
     args = ap.parse_args(argv)
-    res = run(args.quick, args.out, args.scheme, progress=not args.json, travel=args.travel)
+    res = run(args.quick, args.out, args.scheme, progress=not args.json, travel=args.travel, reread=args.reread)
     text = page(res)
     if not args.no_write:
         (HERE / "results" / page_name(args.scheme, args.quick)).write_text(text)
