@@ -135,6 +135,42 @@ def run(quick: bool = False, out: str | Path = "runs/self_contact", scheme: str 
     return res
 
 
+def figure(out: Path, path: Path, h_min: float) -> None:
+    """The final chip of both runs near the landing, the facing pairs closer than h_min marked."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    from pfem_skfem.contact import facing_pairs
+    from pfem_skfem.pfem.boundary import boundary_segments
+
+    fig, axes = plt.subplots(1, 2, figsize=(8, 3.0), dpi=90)
+    for ax, name in zip(axes, ("default", "modelled")):
+        with np.load(out / name / "checkpoint.npz") as ck:
+            x, tri = ck["x"], ck["triangles"]
+        seg = boundary_segments(tri.T if tri.shape[1] == 3 else tri)
+        for a, b in seg.T:
+            ax.plot(x[[a, b], 0], x[[a, b], 1], "k-", lw=0.5)
+        pairs = facing_pairs(x, seg, h_min)
+        ax.plot(x[pairs.node, 0], x[pairs.node, 1], "o", ms=4, mfc="none", color="tab:red",
+                label=f"facing pairs < h_min ({len(pairs)})")
+        if len(pairs):
+            c = x[pairs.node].mean(axis=0)
+            ax.set_xlim(c[0] - 0.35, c[0] + 0.35)
+            ax.set_ylim(c[1] - 0.1, c[1] + 0.3)
+        ax.set_aspect("equal")
+        ax.set_title("self_contact = " + ("true: final state" if name == "modelled" else "false: at the stop"),
+                     fontsize=8)
+        ax.legend(fontsize=7, loc="upper right")
+        ax.tick_params(labelsize=6)
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path)
+    plt.close(fig)
+
+
 def checks(res: dict) -> list[tuple[str, bool]]:
     """(what, passed) of the issue's requirements."""
     d, m = res["runs"]["default"], res["runs"]["modelled"]
@@ -199,6 +235,9 @@ def main(argv=None) -> int:
     res = run(args.quick, args.out, args.scheme, progress=not args.json, travel=args.travel, reread=args.reread)
     text = page(res)
     if not args.no_write:
+        png = f"self_contact_{args.scheme}{'_quick' if args.quick else ''}.png"
+        figure(Path(args.out), HERE / "results" / "figures" / png, res["runs"]["modelled"]["h_min_mm"])
+        text += f"\n![the chip's landing](figures/{png})\n"
         (HERE / "results" / page_name(args.scheme, args.quick)).write_text(text)
     print(json.dumps(res, indent=1) if args.json else text)
     return 0 if all(ok for _, ok in checks(res)) else 1
