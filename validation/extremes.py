@@ -162,6 +162,20 @@ def cases() -> list[Case]:
     c += _both("irreducible", "scheme.formulation", "irreducible", {"scheme": {"formulation": "irreducible"}})
     c += _both("nodal_pressure", "scheme.formulation", "nodal_pressure",
                {"scheme": {"formulation": "nodal_pressure"}})
+    # physics switches: adiabatic, isothermal, self-contact modelled (nothing lands in 0.04 mm:
+    # the model is on, validation/self_contact_cut.py shows the landing)
+    c += _both("adiabatic", "physics.conduction", False, {"physics": {"conduction": False}})
+    c += _both("isothermal", "physics.thermal", False, {"physics": {"thermal": False}})
+    c += _both("self_contact_on", "physics.self_contact", True, {"physics": {"self_contact": True}})
+    # mass scaling (explicit only): within the measured safe range at 5 m/s, the guard's stop far
+    # above it, the end of the range, and the implicit refusal
+    for f in (100.0, 1e4):
+        c.append(Case(f"mass_scaling_{f:g}_exp", "explicit.mass_scaling", f, "explicit",
+                      {"cut": {"speed_m_s": 5.0}, "explicit": {"mass_scaling": f}}))
+    c.append(Case("mass_scaling_1e4+_exp", "explicit.mass_scaling", 1.5e4, "explicit",
+                  {"explicit": {"mass_scaling": 1.5e4}}))
+    c.append(Case("mass_scaling_10_imp", "explicit.mass_scaling", 10.0, "implicit",
+                  {"explicit": {"mass_scaling": 10.0}}))
     return c
 
 
