@@ -90,7 +90,8 @@ def changes(rows: list[dict]) -> list[dict]:
                 ch[key] = (a - b) / (b - 293.0)
             else:
                 ch[key] = (a - b) / b
-        ch["cost"] = r["wall_s"] / ref["wall_s"] if ref else None
+        # CPU time, not wall: the studies share a loaded machine
+        ch["cost"] = r["cpu_s"] / ref["cpu_s"] if ref else None
         out.append({**r, "change": ch})
     return out
 
@@ -103,13 +104,13 @@ def page(rows: list[dict], tol: float, command: str) -> str:
          f"mesh, h_min 0.008 mm, {rows[0]['scheme']}, {rows[0]['travel_mm']:g} mm, steady values over the "
          "second half). Changes are against the full-physics run of the same speed and mesh: the modelling "
          "error of each simplification, apart from the mesh error. The temperature's change is that of its "
-         "rise above 293 K.", ""]
+         "rise above 293 K. CPU times of one process, measured with other jobs on the machine.", ""]
     pct = lambda v: "–" if v is None else f"{100 * v:+.1f} %"  # noqa: E731
     num = lambda v, p: "–" if v is None else f"{v:.{p}f}"  # noqa: E731
     for speed in sorted({r["speed_m_s"] for r in rows}):
         P += [f"## {speed:g} m/s", "",
-              "| physics | F_c (N/mm) | F_f (N/mm) | T_max (K) | chip (mm) | wall (s) | cost vs full |",
-              "|---|---|---|---|---|---|---|"]
+              "| physics | F_c (N/mm) | F_f (N/mm) | T_max (K) | chip (mm) | steps | CPU (s) | CPU vs full |",
+              "|---|---|---|---|---|---|---|---|"]
         for r in rows:
             if r["speed_m_s"] != speed:
                 continue
@@ -118,10 +119,10 @@ def page(rows: list[dict], tol: float, command: str) -> str:
                      f"{num(r['Ff_N_per_mm'], 1)} ({pct(c['Ff_N_per_mm'])}) | "
                      f"{num(r['max_temperature_K'], 0)} ({pct(c['max_temperature_K'])}) | "
                      f"{num(r['chip_thickness_mm'], 3)} ({pct(c['chip_thickness_mm'])}) | "
-                     f"{r['wall_s']:.0f} | {num(c['cost'], 2)} |")
+                     f"{r['steps']} | {r['cpu_s']:.0f} | {num(c['cost'], 2)} |")
         P.append("")
     P += [f"## Verdict: may the switch be dropped for this output (|change| ≤ {100 * tol:g} %)?", "",
-          "| speed | physics | " + " | ".join(label for _, label in OUTPUTS) + " | cost vs full |",
+          "| speed | physics | " + " | ".join(label for _, label in OUTPUTS) + " | CPU vs full |",
           "|---|---|" + "---|" * (len(OUTPUTS) + 1)]
     for r in rows:
         if r["variant"] == "full":
@@ -130,6 +131,23 @@ def page(rows: list[dict], tol: float, command: str) -> str:
         cells = ["–" if c[k] is None else ("yes" if abs(c[k]) <= tol else "no") + f" ({pct(c[k])})"
                  for k, _ in OUTPUTS]
         P.append(f"| {r['speed_m_s']:g} | {r['variant']} | " + " | ".join(cells) + f" | {num(c['cost'], 2)} |")
+    P += ["", "## What it means", ""]
+    from pfem_skfem.material import AISI_4340
+
+    t_melt = AISI_4340.T_melt
+    for r in rows:
+        T = r.get("max_temperature_K")
+        if T is not None and T > t_melt:
+            P.append(f"- {r['variant']} at {r['speed_m_s']:g} m/s: T_max {T:.0f} K is above the melt temperature "
+                     f"{t_melt:g} K, where the Johnson-Cook strength is zero: without conduction the plastic heat of "
+                     "where it is generated is not carried away.")
+    kept = [(r["speed_m_s"], r["variant"]) for r in rows if r["variant"] != "full"
+            and all(r["change"][k] is not None and abs(r["change"][k]) <= tol for k in ("Fc_N_per_mm", "Ff_N_per_mm"))]
+    if kept:
+        P.append("- Within the tolerance in both forces: " + ", ".join(f"{v} at {s:g} m/s" for s, v in kept) + ".")
+    else:
+        P.append(f"- No simplification keeps both forces within {100 * tol:g} % at any speed measured: "
+                 "the cut needs the heat equation with conduction and the rate term, as the paper models it.")
     P += ["", "Every switch is a scene key of `[physics]`: `thermal`, `conduction`, `rate_dependent`."]
     return "\n".join(P) + "\n"
 
@@ -153,10 +171,15 @@ def main(argv=None) -> int:
     ap.add_argument("--out", default="runs/physics_need")
     ap.add_argument("--json", action="store_true")
     ap.add_argument("--no-write", action="store_true")
+    ap.add_argument("--reread", metavar="JSON", help="the page again from the rows a --json run printed")
     args = ap.parse_args(argv)
     speeds = args.speeds or ([10.0] if args.quick else [10.0, 27.0])
     travel = args.travel or (0.1 if args.quick else 0.4)
-    rows = run(speeds, travel, out=args.out, progress=not args.json)
+    if args.reread:
+        rows = json.loads(Path(args.reread).read_text())
+        speeds, travel = sorted({r["speed_m_s"] for r in rows}), rows[0]["travel_mm"]
+    else:
+        rows = run(speeds, travel, out=args.out, progress=not args.json)
     command = "python validation/physics_need.py" + (" --quick" if args.quick else "") + (
         f" --speeds {' '.join(f'{s:g}' for s in speeds)}" if args.speeds else "") + (
         f" --travel {travel:g}" if args.travel else "")
