@@ -80,6 +80,9 @@ def test_study_of_four_cases_and_a_failing_one_on_a_local_cluster(tmp_path):
         assert r["steps"] > 0 and r["cpu_s"] > 0 and r["particles_end"] > 0
         # the overrides reached the run: the case ran at its own speed
         assert r["speed_m_s"] == float(name.overrides["cut.speed_m_s"])
+        # the code it ran with: this checkout's commit (or the package version outside git)
+        from pfem_skfem.cutting.study_case import code_revision
+        assert r["revision"] == code_revision()
     assert by["tiny_implicit_speed_m_s-10.0"]["steps"] == round(2500 * TRAVEL)
     bad = by["hopeless_implicit"]
     assert bad["state"] == "failed" and "Newton" in bad["cause"]

@@ -22,12 +22,31 @@ import shutil
 import time
 from pathlib import Path
 
-__all__ = ["adopt_case", "adopted_row", "case_state", "prepare_case", "run_case", "read_case"]
+__all__ = ["adopt_case", "adopted_row", "case_state", "code_revision", "prepare_case", "run_case", "read_case"]
 
 #: single-threaded workers: BLAS and numba would otherwise each start a thread per core and the
 #: cases of a study would fight over the cores they share
 THREAD_ENV = {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1",
               "NUMBA_NUM_THREADS": "1"}
+
+
+def code_revision() -> str:
+    """The code a case ran with: the git commit of the package's checkout (``+dirty`` with
+    uncommitted changes to it), else the package version. A study's rows may come from several
+    machines and sessions (``--adopt``); this says which code made each."""
+    import subprocess
+
+    from .. import __version__
+
+    root = Path(__file__).resolve().parents[2]
+    try:
+        rev = subprocess.run(["git", "-C", str(root), "rev-parse", "--short=12", "HEAD"],
+                             capture_output=True, text=True, timeout=10, check=True).stdout.strip()
+        dirty = subprocess.run(["git", "-C", str(root), "status", "--porcelain", "--", "pfem_skfem"],
+                               capture_output=True, text=True, timeout=10, check=True).stdout.strip()
+    except (OSError, subprocess.SubprocessError):
+        return __version__
+    return (rev + ("+dirty" if dirty else "")) if rev else __version__
 
 
 def read_case(case_dir: str | Path) -> dict:
@@ -138,5 +157,6 @@ def run_case(case_dir: str, retry_failed: bool = False) -> dict:
         meta = read_case(case_dir)
         meta["cpu_s"] = meta.get("cpu_s", 0.0) + time.process_time() - cpu0
         meta["failure"] = cause
+        meta["revision"] = code_revision()
         _write_case(case_dir, meta)
     return {"name": meta.get("name", case_dir.name), "state": case_state(case_dir), "cause": cause}

@@ -19,7 +19,7 @@ __all__ = ["collect", "write_tables", "estimate_case", "read_table", "COLUMNS"]
 COLUMNS = ("case", "scheme", "speed_m_s", "overrides", "state", "travel_mm", "steps",
            "newton_per_step", "thermal_per_step", "wall_s", "solve_s", "contact_s", "remesh_s",
            "output_s", "cpu_s", "particles_start", "particles_end", "Fc_N_per_mm",
-           "Ff_N_per_mm", "max_temperature_K", "max_von_mises_MPa", "max_strain_rate_1_s", "cause")
+           "Ff_N_per_mm", "max_temperature_K", "max_von_mises_MPa", "max_strain_rate_1_s", "cause", "revision")
 
 def estimate_case(scene, scheme: str) -> dict:
     """Steps and wall time of a case from the cost model of :func:`.preflight.estimate` (one
@@ -83,6 +83,7 @@ def _row(case_dir: Path) -> dict:
         "Fc_N_per_mm": steady.get("Fc_N_per_mm"), "Ff_N_per_mm": steady.get("Ff_N_per_mm"),
         "max_temperature_K": s.get("max_temperature_K"), "max_von_mises_MPa": s.get("max_von_mises_MPa"),
         "max_strain_rate_1_s": s.get("max_strain_rate_1_s"), "cause": cause,
+        "revision": meta.get("revision"),
     }
 
 
