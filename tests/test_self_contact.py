@@ -20,6 +20,7 @@ from pfem_skfem.integrators import explicit, implicit, reaction
 from pfem_skfem.material import AISI_4340
 from pfem_skfem.pfem import clouds as meshes
 from pfem_skfem.pfem.boundary import boundary_segments
+from test_contact_integration import dsmooth   # the C² ramp of the tool-contact tests
 
 ELASTIC = AISI_4340.replace(A=1e9, B=0.0, C=0.0)
 L, H = 1.0, 0.5
@@ -28,16 +29,6 @@ SKIN = 0.1 * H_MIN
 DELTA, T_RAMP, T_END = 1e-3, 4e-6, 5e-6
 E_PLANE = ELASTIC.E / (1.0 - ELASTIC.nu ** 2)
 F_EXACT = E_PLANE * DELTA / (2 * H) * L
-
-
-def smooth(s):
-    s = np.clip(s, 0.0, 1.0)
-    return s ** 3 * (10.0 - 15.0 * s + 6.0 * s ** 2)
-
-
-def dsmooth(s):
-    s = np.clip(s, 0.0, 1.0)
-    return 30.0 * s ** 2 * (1.0 - s) ** 2
 
 
 def two_blocks(gap=SKIN):
