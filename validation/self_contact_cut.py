@@ -102,6 +102,7 @@ def measure(folder: Path, modelled: bool, h_min: float, travel: float, cause: st
     return {
         "self_contact": modelled, "status": summary.get("status"), "cause": cause,
         "travel_mm": summary.get("travel_mm"), "steps": summary.get("steps"),
+        "newton_per_step": summary.get("newton_iterations_per_step"),
         "wall_s": (summary.get("wall_time_s") or {}).get("total"),
         "Fc_0.25_0.5": fc5, "Ff_0.25_0.5": ff5, "Fc_0.5_1": fc10, "Ff_0.5_1": ff10,
         "Fc_late": fcl, "Ff_late": ffl, "late_window_mm": [0.8 * travel, travel],
@@ -210,6 +211,9 @@ def page(res: dict) -> str:
                  f"{area} | "
                  f"{r['facing_pairs_end']} |")
     pc, pf = PAPER_30[res["scheme"]]
+    if res["scheme"] == "implicit":
+        P += ["", f"Newton iterations per step: {f(d['newton_per_step'], 2)} without, {f(m['newton_per_step'], 2)} "
+              "with self-contact (its penalty stiffness leaves out the change of the normal and of the projection)."]
     P += ["", f"Paper Table 6 at 30 m/s ({res['scheme']}, 0.5 mm): F_c {pc} N/mm, F_f {pf} N/mm. Forces in N per mm "
           "of thickness, mean of the filtered signal over the window.", "",
           f"Without self-contact: {d['cause'] or 'no stop'}", "", "## Checks", ""]
