@@ -15,7 +15,8 @@
 * :mod:`.cli` — the ``pfem-skfem`` command.
 """
 
-from .run import CuttingRun, RunFailure, RunFolderError, resume_run, run_scene
+from .run import CuttingRun, RunFailure, RunFolderError
+from .launch import resume_run, run_scene
 from .scene import Scene, SceneError, demo_scene_path, load_scene, parse_scene
 
 from .scene import SCHEMA

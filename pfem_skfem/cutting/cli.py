@@ -174,7 +174,7 @@ def _check(args) -> int:
 def _prepare_run(args):
     """Validate scene, options and output folder; return (out, start) with start() the run."""
     from .preflight import preflight
-    from .run import run_scene
+    from .launch import run_scene
     from .scene import demo_scene_path, load_scene
 
     scene = load_scene(args.scene or demo_scene_path(), args.scheme)
@@ -208,7 +208,7 @@ def _check_writable(out: Path) -> None:
 def _prepare_resume(args):
     """Validate the run folder and its checkpoint; return (out, start) with start() the run."""
     from . import checkpoint
-    from .run import resume_run
+    from .launch import resume_run
     from .scene import parse_scene
 
     out = Path(args.dir)

@@ -25,7 +25,6 @@ from __future__ import annotations
 
 import contextlib
 import copy
-import json
 import logging
 import sys
 import time
@@ -42,10 +41,10 @@ from . import checkpoint, inertia_guard, metrics, setup
 from .checkpoint import RunFolderError, prepare_run_folder
 from .contact_checks import check_self_contact, check_tool_penetration
 from .remeshing import remesh_state
-from .scene import Scene, parse_scene
+from .scene import Scene
 from .scene_meaning import check_formulation
 
-__all__ = ["CuttingRun", "RunFailure", "RunFolderError", "run_scene", "resume_run"]
+__all__ = ["CuttingRun", "RunFailure", "RunFolderError"]
 
 log = logging.getLogger("pfem_skfem.cutting.run")
 
@@ -450,44 +449,3 @@ def _one_blas_thread():
     except ImportError:
         return contextlib.nullcontext()
     return threadpool_limits(limits=1)
-
-
-def run_scene(scene: Scene, out_dir: str | Path, *, scheme: str | None = None, progress: bool = True,
-              overwrite: bool = False) -> dict:
-    """Run a scene to completion; return the summary (also written to ``out_dir/summary.json``).
-
-    An ``out_dir`` that already holds a run is refused (:class:`RunFolderError`) unless
-    ``overwrite``, which empties it first."""
-    return CuttingRun(scene, out_dir, scheme=scheme, progress=progress, overwrite=overwrite).run()
-
-
-def resume_run(out_dir: str | Path, *, progress: bool = True) -> dict:
-    """Continue an interrupted (or failed) run from ``out_dir/checkpoint.npz`` with the scene it was
-    started with. A completed run is refused (:class:`RunFolderError`) and left unchanged."""
-    out = Path(out_dir)
-    ck_path = out / "checkpoint.npz"
-    if not ck_path.is_file():
-        raise FileNotFoundError(f"no checkpoint in {out} (expected {ck_path})")
-    scene = parse_scene((out / "scene.toml").read_text())
-    ck = checkpoint.read_checkpoint(ck_path)
-    status = None
-    try:
-        status = json.loads((out / "summary.json").read_text()).get("status")
-    except (OSError, ValueError, AttributeError):
-        pass   # no or unreadable summary (killed while writing it): the checkpoint decides
-    travel = scene.speed * checkpoint.metadata(ck)["t"]
-    if status == "completed" or travel >= scene.data["cut"]["travel_mm"] * (1 - 1e-12):
-        raise RunFolderError(f"the run in {str(out)!r} is already completed ({travel:.6g} mm of "
-                             f"travel): nothing to resume, its results are unchanged")
-    run = CuttingRun(scene, out, scheme=checkpoint.metadata(ck)["scheme"], progress=progress, _resume=ck)
-    failed = out / "FAILED.txt"
-    if failed.is_file():
-        # the checkpoint of a failed run is its last good state: continue on a fresh mesh of it
-        # (the cure the run itself tries first), rather than repeating the failing step
-        log.info("resuming a failed run (%s): remeshing first", failed.read_text().strip()[:200])
-        try:
-            run._remesh()
-        except NumericalFailure as err:   # a stop no new mesh cures (self-contact, inertia): say so
-            raise RunFailure(f"cannot resume {str(out)!r}, it stops again: {err}") from err
-        failed.unlink()
-    return run.run()

@@ -122,7 +122,8 @@ def run_case(case_dir: str, retry_failed: bool = False) -> dict:
     recorded with its named cause in ``case.json`` and returned, never raised, so that one failing
     case does not stop the others. Returns ``{"name", "state", "cause"}``.
     """
-    from .run import CuttingRun, RunFailure, resume_run
+    from .launch import resume_run
+    from .run import CuttingRun, RunFailure
     from .scene import parse_scene
 
     os.environ.update(THREAD_ENV)
