@@ -119,24 +119,24 @@ def test_bad_input_is_one_named_line(tmp_path, capsys, monkeypatch, argv, code, 
 ])
 def test_failure_after_the_start_is_one_named_line(tmp_path, capsys, monkeypatch, exc, code, fragment):
     """An exception after the start is the run's: never exit 2 ("invalid input"), never a traceback."""
-    from pfem_skfem.cutting import run
+    from pfem_skfem.cutting import launch
 
     def boom(*args, **kwargs):
         raise exc
 
-    monkeypatch.setattr(run, "run_scene", boom)
+    monkeypatch.setattr(launch, "run_scene", boom)
     assert cli.main(["run", "--out", str(tmp_path / "o")]) == code
     err = capsys.readouterr().err
     assert fragment in err and "Traceback" not in err
 
 
 def test_run_failure_is_exit_1(tmp_path, capsys, monkeypatch):
-    from pfem_skfem.cutting import run
+    from pfem_skfem.cutting import launch, run
 
     def boom(*args, **kwargs):
         raise run.RunFailure("NaN in the displacement at step 36")
 
-    monkeypatch.setattr(run, "run_scene", boom)
+    monkeypatch.setattr(launch, "run_scene", boom)
     assert cli.main(["run", "--out", str(tmp_path / "o")]) == 1
     err = capsys.readouterr().err
     assert "run failed: NaN in the displacement at step 36" in err and "failure.vtu" in err

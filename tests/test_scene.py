@@ -229,7 +229,7 @@ def test_check_prints_the_estimate(capsys, tmp_path):
 def test_run_refuses_a_hopeless_explicit_run_unless_forced(monkeypatch, tmp_path, capsys):
     """Explicit at 0.001 m/s over 0.1 mm is ~1e5 h: refused with the implicit estimate; --force
     lets it start (run_scene replaced: nothing runs)."""
-    from pfem_skfem.cutting import run
+    from pfem_skfem.cutting import launch
     path = tmp_path / "slow.toml"
     path.write_text(demo_scene_path().read_text().replace("speed_m_s = 10 ", "speed_m_s = 0.001 "))
     assert main(["run", str(path), "--scheme", "explicit", "--out", str(tmp_path / "o")]) == 2
@@ -238,5 +238,5 @@ def test_run_refuses_a_hopeless_explicit_run_unless_forced(monkeypatch, tmp_path
     assert main(["check", str(path), "--scheme", "explicit"]) == 0
     out = capsys.readouterr().out
     assert "refuses an explicit run above --max-hours" in out and "steps of 2.76e-09 s" in out
-    monkeypatch.setattr(run, "run_scene", lambda *a, **k: {"status": "completed"})
+    monkeypatch.setattr(launch, "run_scene", lambda *a, **k: {"status": "completed"})
     assert main(["run", str(path), "--scheme", "explicit", "--force", "--out", str(tmp_path / "o")]) == 0
