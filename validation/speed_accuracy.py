@@ -1,0 +1,262 @@
+"""Speed against accuracy, measured (issue 15 item 2): the error and the cost of every knob.
+
+Reads a study folder of ``validation/studies/speed_accuracy_10.toml`` (or its ``results.csv``):
+each case turns one knob of the reduced 10 m/s cut (mesh level, implicit steps per mm, Newton
+tolerance, explicit CFL, remesh cadence, formulation) away from the base case, the mesh level
+h_min 0.008 mm with every default. For every case and output (steady F_c and F_f) it gives
+
+* the **error against the converged reference**: the Richardson extrapolation (``richardson.py``,
+  Celik et al. 2008) of the mesh levels of the same scheme, finest three finished; without a
+  monotone convergence there is no extrapolation and the finest level stands in (said on the page);
+* the **knob's own error**: against the most accurate value of that knob in the study (the finest
+  mesh, the most steps, the tightest tolerance, the smallest CFL, the most frequent remesh, the
+  mixed element), which separates the knob from the base mesh's error;
+* the **cost**: CPU and wall time per mm of tool travel (one single-threaded worker).
+
+It publishes ``validation/results/speed_accuracy.md`` and ``.csv`` and the Pareto plot
+``figures/speed_accuracy_pareto.png`` (error in F_c and in F_f against CPU time per mm, one curve
+per scheme and knob, the Pareto front of each scheme marked), and names, per scheme, the cheapest
+measured case whose F_c and F_f are both within the tolerance (default 2 %) of the converged
+reference, in seconds per mm.
+
+Usage::
+
+    pfem-skfem study validation/studies/speed_accuracy_10.toml --order shortest   # hours; resumable
+    python validation/speed_accuracy.py runs/speed_accuracy_10 [--tolerance 2] [--no-write]
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import math
+import re
+import sys
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE))
+
+#: knob (the grid key's name in the case name) -> (label, which value is the most accurate, the
+#: default value the base case stands for per scheme)
+KNOBS = {
+    "h_min_mm": ("mesh h_min (mm)", min, {"explicit": 0.008, "implicit": 0.008}),
+    "steps_per_mm": ("implicit steps per mm", max, {"implicit": 2500.0}),
+    "tolerance": ("Newton tolerance", min, {"implicit": 1e-4}),
+    "cfl": ("explicit CFL", min, {"explicit": 0.8}),
+    "every_mm": ("remesh every (mm)", min, {"explicit": 0.002, "implicit": 0.002}),
+    "formulation": ("formulation", lambda values: "mixed", {"explicit": "mixed", "implicit": "mixed"}),
+}
+BASE_LEVEL = 0.008
+OUTPUTS = (("Fc_N_per_mm", "F_c"), ("Ff_N_per_mm", "F_f"))
+_NAME = re.compile(r"^(?P<scene>.+?)_(?P<scheme>explicit|implicit)_(?P<knob>[a-z_]+)-(?P<value>.+)$")
+
+
+def _value(text: str):
+    try:
+        return float(text)
+    except ValueError:
+        return text
+
+
+def read_rows(folder: str | Path) -> list[dict]:
+    """The study's rows: rebuilt from its case folders (a study still running is read as far as it
+    got), else its ``results.csv``."""
+    from pfem_skfem.cutting.study_table import collect, read_table
+
+    folder = Path(folder)
+    if (folder / "cases").is_dir():
+        return collect(folder)
+    if (folder / "results.csv").is_file():
+        return read_table(folder / "results.csv")
+    if folder.is_file():
+        return read_table(folder)
+    raise SystemExit(f"speed_accuracy: {str(folder)!r} is neither a study folder nor a results.csv")
+
+
+def cases(rows: list[dict]) -> list[dict]:
+    """Finished cases with their scheme, knob and value (the base case once per knob of its scheme,
+    at the knob's default), and their cost per mm of travel."""
+    out = []
+    for r in rows:
+        m = _NAME.match(str(r.get("case", "")))
+        if not m or r.get("state") != "done" or m["knob"] not in KNOBS:
+            continue
+        travel = float(r.get("travel_mm") or 0.0)
+        if travel <= 0:
+            continue
+        c = {"case": r["case"], "scheme": m["scheme"], "knob": m["knob"], "value": _value(m["value"]),
+             "Fc_N_per_mm": r.get("Fc_N_per_mm"), "Ff_N_per_mm": r.get("Ff_N_per_mm"),
+             "cpu_s_per_mm": (r.get("cpu_s") or math.nan) / travel,
+             "wall_s_per_mm": (r.get("wall_s") or math.nan) / travel, "steps": r.get("steps")}
+        out.append(c)
+        if c["knob"] == "h_min_mm" and math.isclose(float(c["value"]), BASE_LEVEL, rel_tol=1e-6):
+            for knob, (_, _, defaults) in KNOBS.items():
+                if knob != "h_min_mm" and c["scheme"] in defaults:
+                    out.append({**c, "knob": knob, "value": defaults[c["scheme"]], "base": True})
+    return out
+
+
+def references(cs: list[dict]) -> dict:
+    """Per scheme and output: the converged reference (Richardson over the mesh levels) with how it
+    was obtained. ``{(scheme, output): {"value", "method", "order", "levels"}}``."""
+    from richardson import richardson
+
+    ref = {}
+    for scheme in ("explicit", "implicit"):
+        mesh = sorted((c for c in cs if c["scheme"] == scheme and c["knob"] == "h_min_mm"),
+                      key=lambda c: float(c["value"]))
+        for key, _ in OUTPUTS:
+            pts = [(float(c["value"]), c[key]) for c in mesh if c.get(key) is not None]
+            if not pts:
+                continue
+            if len(pts) >= 3:
+                h, phi = zip(*pts[:3])   # the finest three finished levels
+                res = richardson(list(h), list(phi))
+                if res.extrapolated is not None and math.isfinite(res.extrapolated):
+                    ref[(scheme, key)] = {"value": float(res.extrapolated), "method": "Richardson",
+                                          "order": res.order, "levels": len(pts)}
+                    continue
+            ref[(scheme, key)] = {"value": float(pts[0][1]), "method": f"finest level h_min {pts[0][0]:g} mm",
+                                  "order": None, "levels": len(pts)}
+    return ref
+
+
+def errors(cs: list[dict], ref: dict) -> list[dict]:
+    """Each case with its error against the converged reference and against its knob's most
+    accurate value (relative, signed)."""
+    best = {}
+    for (scheme, knob) in {(c["scheme"], c["knob"]) for c in cs}:
+        group = [c for c in cs if c["scheme"] == scheme and c["knob"] == knob]
+        pick = KNOBS[knob][1]([c["value"] for c in group])
+        best[(scheme, knob)] = next((c for c in group if c["value"] == pick), None)
+    out = []
+    for c in cs:
+        e = dict(c)
+        for key, name in OUTPUTS:
+            r = ref.get((c["scheme"], key))
+            b = best.get((c["scheme"], c["knob"]))
+            v = c.get(key)
+            e[f"err_{name}"] = (v - r["value"]) / r["value"] if (v is not None and r) else None
+            e[f"knob_err_{name}"] = ((v - b[key]) / b[key] if (v is not None and b is not None
+                                                                and b.get(key)) else None)
+        out.append(e)
+    return out
+
+
+def pareto(es: list[dict], scheme: str) -> list[dict]:
+    """The cases of ``scheme`` not beaten by another in both cost and the larger of the two force
+    errors (distinct cases only: the base case counted once)."""
+    pts = [e for e in es if e["scheme"] == scheme and not e.get("base")
+           and e["err_F_c"] is not None and e["err_F_f"] is not None]
+    worst = lambda e: max(abs(e["err_F_c"]), abs(e["err_F_f"]))  # noqa: E731
+    front = [e for e in pts if not any(o["cpu_s_per_mm"] <= e["cpu_s_per_mm"] and worst(o) <= worst(e)
+                                       and (o["cpu_s_per_mm"] < e["cpu_s_per_mm"] or worst(o) < worst(e))
+                                       for o in pts)]
+    return sorted(front, key=lambda e: e["cpu_s_per_mm"])
+
+
+def cheapest_within(es: list[dict], scheme: str, tol: float):
+    """The cheapest case of ``scheme`` with |error| of F_c and F_f both ≤ tol, or None."""
+    ok = [e for e in es if e["scheme"] == scheme and not e.get("base") and e["err_F_c"] is not None
+          and e["err_F_f"] is not None and abs(e["err_F_c"]) <= tol and abs(e["err_F_f"]) <= tol]
+    return min(ok, key=lambda e: e["cpu_s_per_mm"]) if ok else None
+
+
+def figure(es: list[dict], path: Path) -> None:
+    """Error of F_c and F_f against CPU s per mm, one curve per scheme and knob, the front marked."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 2, figsize=(9, 3.6), dpi=90)
+    colors = {"explicit": "tab:red", "implicit": "tab:blue"}
+    markers = dict(zip(KNOBS, "osD^vx"))
+    for ax, (_, name) in zip(axes, OUTPUTS):
+        for scheme in ("explicit", "implicit"):
+            for knob in KNOBS:
+                pts = sorted((e["cpu_s_per_mm"], abs(e[f"err_{name}"]) * 100) for e in es
+                             if e["scheme"] == scheme and e["knob"] == knob and e[f"err_{name}"] is not None)
+                if pts:
+                    ax.plot(*zip(*pts), marker=markers[knob], ms=4, lw=0.8, color=colors[scheme],
+                            label=f"{scheme}: {KNOBS[knob][0]}")
+            front = pareto(es, scheme)
+            if front:
+                ax.plot([e["cpu_s_per_mm"] for e in front], [abs(e[f"err_{name}"]) * 100 for e in front],
+                        "k:", lw=1.2)
+        ax.set_xscale("log")
+        ax.set_xlabel("CPU time per mm of travel (s)")
+        ax.set_ylabel(f"|error| of {name} against the converged reference (%)")
+        ax.grid(alpha=0.3, which="both")
+    axes[1].legend(fontsize=5, ncol=2)
+    fig.suptitle("Speed against accuracy, 10 m/s reduced cut (dotted: each scheme's Pareto front)", fontsize=8)
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path)
+    plt.close(fig)
+
+
+def page(es: list[dict], ref: dict, tol: float, source: str) -> str:
+    pct = lambda v: "–" if v is None else f"{100 * v:+.2f} %"  # noqa: E731
+    num = lambda v, d=1: "–" if v is None or (isinstance(v, float) and not math.isfinite(v)) else f"{v:.{d}f}"  # noqa: E731
+    P = ["# Speed against accuracy: the 10 m/s cut", "",
+         f"Generated by `python validation/speed_accuracy.py {source}` from the study "
+         "`validation/studies/speed_accuracy_10.toml` (the reduced cut, 0.4 mm, steady window 0.2–0.4 mm; "
+         "each case turns one knob from the base case, mesh h_min 0.008 mm with every default). Errors are "
+         "signed and relative; cost is CPU time of one single-threaded worker per mm of tool travel.", "",
+         "## Converged reference", "", "| scheme | output | reference (N/mm) | from | observed order | mesh levels |",
+         "|---|---|---|---|---|---|"]
+    for (scheme, key), r in sorted(ref.items()):
+        P.append(f"| {scheme} | {key} | {r['value']:.2f} | {r['method']} | {num(r['order'], 2)} | {r['levels']} |")
+    if not ref:
+        P.append("| – | – | pending | – | – | – |")
+    for scheme in ("explicit", "implicit"):
+        rows = [e for e in es if e["scheme"] == scheme]
+        if not rows:
+            continue
+        P += ["", f"## {scheme.capitalize()}", "",
+              "| knob | value | F_c (N/mm) | error | knob's own | F_f (N/mm) | error | knob's own | CPU s/mm | steps |",
+              "|---|---|---|---|---|---|---|---|---|---|"]
+        for e in sorted(rows, key=lambda e: (list(KNOBS).index(e["knob"]), str(e["value"]))):
+            base = " (base)" if e.get("base") else ""
+            P.append(f"| {KNOBS[e['knob']][0]} | {e['value']}{base} | {num(e['Fc_N_per_mm'])} | {pct(e['err_F_c'])} | "
+                     f"{pct(e['knob_err_F_c'])} | {num(e['Ff_N_per_mm'])} | {pct(e['err_F_f'])} | "
+                     f"{pct(e['knob_err_F_f'])} | {num(e['cpu_s_per_mm'], 0)} | {e['steps']} |")
+    P += ["", f"## The cheapest measured settings within {100 * tol:g} % of the converged reference", ""]
+    for scheme in ("explicit", "implicit"):
+        best = cheapest_within(es, scheme, tol)
+        P.append(f"- {scheme}: " + ("none of the measured cases" if best is None else
+                 f"`{best['case']}` ({KNOBS[best['knob']][0]} = {best['value']}), F_c {pct(best['err_F_c'])}, "
+                 f"F_f {pct(best['err_F_f'])}, {best['cpu_s_per_mm']:.0f} s of CPU per mm"))
+    P += ["", "![Pareto](figures/speed_accuracy_pareto.png)", ""]
+    return "\n".join(P) + "\n"
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("study", help="study folder (or its results.csv)")
+    ap.add_argument("--tolerance", type=float, default=2.0, help="percent (default 2)")
+    ap.add_argument("--out-dir", default=str(HERE / "results"))
+    ap.add_argument("--no-write", action="store_true")
+    args = ap.parse_args(argv)
+    cs = cases(read_rows(args.study))
+    ref = references(cs)
+    es = errors(cs, ref)
+    text = page(es, ref, args.tolerance / 100.0, args.study)
+    if not args.no_write:
+        out = Path(args.out_dir)
+        figure(es, out / "figures" / "speed_accuracy_pareto.png")
+        (out / "speed_accuracy.md").write_text(text)
+        cols = ["case", "scheme", "knob", "value", "Fc_N_per_mm", "Ff_N_per_mm", "err_F_c", "err_F_f",
+                "knob_err_F_c", "knob_err_F_f", "cpu_s_per_mm", "wall_s_per_mm", "steps"]
+        with open(out / "speed_accuracy.csv", "w", newline="") as fh:
+            w = csv.DictWriter(fh, fieldnames=cols, extrasaction="ignore")
+            w.writeheader()
+            w.writerows(e for e in es if not e.get("base"))
+    print(text)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
