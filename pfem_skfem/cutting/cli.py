@@ -77,9 +77,33 @@ def _parser() -> argparse.ArgumentParser:
                        formatter_class=raw)
     g.add_argument("dir", metavar="RUN", help="output folder of the run")
     g.add_argument("--frame", type=int, metavar="N", help="frame to draw (default: the last)")
+    n = sub.add_parser("plan", help="predict the cost of each scheme from seconds of calibration",
+                       epilog=EPILOG, formatter_class=raw)
+    n.add_argument("scene", help="scene file")
+    n.add_argument("--tolerance", type=float, default=2.0, metavar="PCT",
+                   help="error allowed in F_c and F_f against the converged reference, %% (default 2)")
+    n.add_argument("--json", action="store_true", help="print the plan as JSON")
     from .study_cli import add_parser as add_study
     add_study(sub)
     return p
+
+
+def _plan(args) -> int:
+    """``pfem-skfem plan``: calibrate both schemes on the scene and print the prediction."""
+    import csv
+    import json
+
+    from .plan import describe, plan
+    from .scene import load_scene
+
+    if not (0.0 < args.tolerance <= 100.0):
+        raise InputError(f"--tolerance = {args.tolerance:g} must be > 0 and <= 100 (percent)")
+    scene = load_scene(args.scene)
+    table = Path(__file__).resolve().parents[2] / "validation" / "results" / "speed_accuracy.csv"
+    rows = list(csv.DictReader(open(table, newline=""))) if table.is_file() else None
+    result = plan(scene, tolerance=args.tolerance, trade_table=rows)
+    print(json.dumps(result, indent=1) if args.json else describe(result))
+    return 0
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -109,6 +133,8 @@ def main(argv: list[str] | None = None) -> int:
             return _check(args)
         if args.command == "plot":
             return _plot(args)
+        if args.command == "plan":
+            return _plan(args)
         start = _prepare_resume(args) if args.command == "resume" else _prepare_run(args)
     except (SceneError, InputError, TooLong) as err:
         return _error(2, f"error: {err}")

@@ -1,0 +1,178 @@
+"""``pfem-skfem plan``: the cost of a whole run of each scheme, predicted from seconds of it.
+
+Two short calibration segments on the scene itself, one per scheme, measure what this machine
+pays per step on the scene's initial cloud; a model of how a cut grows turns them into the CPU
+time of the whole run (issue 15 item 4). The model and where its constants come from:
+
+* **Steps.** Implicit: ``steps_per_mm`` × travel. Explicit: travel / (V dt) with the stable step of
+  the refined cut, dt = K_DT · cfl · h_min / c · √f (c = √(E/ρ), f the mass scaling): the mesh
+  refines to h_min at the tool tip within the first remeshes, so the step of the initial mesh
+  (the calibration's) lasts only a few micrometres of travel. K_DT = 0.69: the measured mean step
+  of seven explicit cuts gives 0.635–0.737 (the paper's mesh at 10, 13 and 20 m/s over 1 mm;
+  the reduced mesh at 10 m/s; the 27 m/s mesh study at h_min 0.008 / 0.00566 / 0.004 mm).
+* **Particles.** The cut refines the chip and the shear zones to h_min: N(s) = N₀ + A d/h_min²
+  (B + s) after s mm of travel, d the depth of cut; the mean over a travel T is
+  N₀ + A d/h_min² (B + T/2). A = 0.60, B = 0.25 mm: the paper's mesh ends 1 mm at 10 m/s with
+  5,320 particles and 0.5 mm at 27 m/s with 3,627, from 810.
+* **Cost per step** at N particles, from the calibration's cost c₀ at N₀: explicit c₀ N/N₀ (every
+  pass is linear in the mesh); implicit c₀ (N/N₀)^P_I, P_I = 1.15 (the sparse factorization grows
+  faster than the mesh; the paper-mesh 10 m/s implicit run, 295 ms per step at a mean of ~3,600
+  particles against 53 ms at 810).
+
+The constants were fitted on the runs named above, so a check of the model must use others:
+``validation/plan_check.py`` compares the prediction with the measured CPU time of every finished
+case of the committed study tables, and says which were used to fit. The prediction is CPU time of
+one single-threaded process; wall time equals it on a free core and grows with the load.
+
+The recommendation is the scheme predicted faster; where the two are within 25 % of each other,
+either. Settings that keep the forces within a tolerance come from the measured trade study
+(``validation/results/speed_accuracy.csv``) when it exists; until then the plan says so.
+"""
+
+from __future__ import annotations
+
+import math
+import tempfile
+import time
+from dataclasses import asdict, dataclass
+
+from .scene import Scene, SceneError
+
+__all__ = ["Calibration", "Prediction", "calibrate", "predict", "plan", "K_DT", "A_GROWTH", "B_GROWTH", "P_IMPLICIT"]
+
+K_DT = 0.69
+A_GROWTH = 0.60
+B_GROWTH = 0.25     # mm
+P_IMPLICIT = 1.15
+#: steps of a calibration segment after one step that compiles and starts the contact
+CALIBRATION_STEPS = {"explicit": 300, "implicit": 8}
+
+
+@dataclass(frozen=True)
+class Calibration:
+    """What a short segment of one scheme measured on this machine."""
+
+    scheme: str
+    steps: int
+    particles: int          #: particles of the segment's mesh
+    cpu_s_per_step: float   #: CPU time per step (s)
+    dt_s: float             #: mean time step of the segment (s)
+    cpu_s: float            #: CPU time of the whole segment, the warm-up step included (s)
+
+
+@dataclass(frozen=True)
+class Prediction:
+    """The whole run of one scheme, predicted."""
+
+    scheme: str
+    steps: int
+    dt_s: float
+    particles_mean: float
+    particles_end: float
+    cpu_s_per_step: float   #: at the mean particle count
+    cpu_s: float            #: the whole run, one single-threaded process
+
+
+def calibrate(scene: Scene, scheme: str, steps: int | None = None) -> Calibration:
+    """Run ``steps`` steps (default :data:`CALIBRATION_STEPS`) of ``scene`` with ``scheme`` in a
+    temporary folder, after one warm-up step, and measure them (process CPU time)."""
+    from .run import CuttingRun
+
+    n = CALIBRATION_STEPS[scheme] if steps is None else int(steps)
+    scene = Scene(data={k: dict(v) for k, v in scene.data.items()}, source=scene.source)
+    scene.data["output"]["plots"] = False
+    cpu_all = time.process_time()
+    with tempfile.TemporaryDirectory(prefix="pfem-plan-") as tmp:
+        run = CuttingRun(scene, f"{tmp}/run", scheme=scheme, progress=False)
+        run._step()
+        t0, cpu0 = run.state.t, time.process_time()
+        for _ in range(n):
+            run._step()
+        cpu = time.process_time() - cpu0
+        particles, dt = run.state.x.shape[0], (run.state.t - t0) / n
+    return Calibration(scheme, n, particles, cpu / n, dt, time.process_time() - cpu_all)
+
+
+def predict(scene: Scene, cal: Calibration) -> Prediction:
+    """The whole run of ``cal.scheme`` on ``scene`` from its calibration (module docstring)."""
+    sc = scene.data
+    mat = scene.material()
+    h, d, T = sc["mesh"]["h_min_mm"], sc["cut"]["depth_mm"], sc["cut"]["travel_mm"]
+    if cal.scheme == "explicit":
+        c = math.sqrt(mat.E / mat.density)                        # mm/s
+        f = sc["explicit"]["mass_scaling"]
+        dt = min(cal.dt_s, K_DT * sc["explicit"]["cfl"] * h / c * math.sqrt(f))
+        steps = math.ceil(T / (scene.speed * dt))
+    else:
+        steps = math.ceil(sc["implicit"]["steps_per_mm"] * T)
+        dt = 1.0 / (sc["implicit"]["steps_per_mm"] * scene.speed)
+    grow = A_GROWTH * d / (h * h)
+    n_mean = cal.particles + grow * (B_GROWTH + 0.5 * T)
+    n_end = cal.particles + grow * (B_GROWTH + T)
+    power = 1.0 if cal.scheme == "explicit" else P_IMPLICIT
+    per_step = cal.cpu_s_per_step * (n_mean / cal.particles) ** power
+    return Prediction(cal.scheme, int(steps), dt, n_mean, n_end, per_step, steps * per_step)
+
+
+def plan(scene: Scene, *, schemes=("explicit", "implicit"), tolerance: float = 2.0,
+         trade_table=None) -> dict:
+    """Calibrate and predict each scheme; the recommendation with the numbers behind it.
+
+    Returns a dict (the ``--json`` output): per scheme its calibration and prediction, the
+    recommended scheme and why, and the settings advice (from ``trade_table``, the rows of
+    ``validation/results/speed_accuracy.csv``, if given)."""
+    from .scene_meaning import check_formulation
+
+    out = {"scene": scene.name, "travel_mm": scene.data["cut"]["travel_mm"],
+           "speed_m_s": scene.data["cut"]["speed_m_s"], "tolerance_pct": tolerance, "schemes": {}}
+    for scheme in schemes:
+        try:
+            check_formulation(scene.data, scheme)
+            cal = calibrate(scene, scheme)
+        except SceneError as err:   # a scheme the scene cannot run is reported, not fatal
+            out["schemes"][scheme] = {"refused": str(err)}
+            continue
+        pred = predict(scene, cal)
+        out["schemes"][scheme] = {"calibration": asdict(cal), "prediction": asdict(pred)}
+    runs = {s: v["prediction"]["cpu_s"] for s, v in out["schemes"].items() if "prediction" in v}
+    if len(runs) == 2:
+        fast, slow = sorted(runs, key=runs.get)
+        ratio = runs[slow] / runs[fast]
+        out["recommended"] = fast if ratio > 1.25 else "either"
+        out["why"] = (f"{fast} is predicted {ratio:.2f}x faster" if ratio > 1.25 else
+                      f"the two are predicted within 25 % ({ratio:.2f}x)")
+    elif runs:
+        out["recommended"] = next(iter(runs))
+        out["why"] = "the only scheme the scene can run"
+    else:
+        out["recommended"], out["why"] = None, "no scheme can run this scene"
+    if trade_table:
+        ok = [r for r in trade_table if r.get("err_F_c") not in (None, "") and r.get("err_F_f") not in (None, "")
+              and abs(float(r["err_F_c"])) * 100 <= tolerance and abs(float(r["err_F_f"])) * 100 <= tolerance]
+        out["settings"] = (min(ok, key=lambda r: float(r["cpu_s_per_mm"])) if ok else
+                           f"no measured setting keeps F_c and F_f within {tolerance:g} %")
+    else:
+        out["settings"] = ("no trade study measured yet (validation/results/speed_accuracy.csv): the "
+                           "scene's own settings are used; their error bar is in "
+                           "validation/results/converged_reference.md")
+    return out
+
+
+def describe(result: dict) -> str:
+    """The plan in words, with its numbers."""
+    lines = [f"plan for {result['scene']}: {result['travel_mm']:g} mm at {result['speed_m_s']:g} m/s"]
+    for scheme, v in result["schemes"].items():
+        if "refused" in v:
+            lines.append(f"  {scheme:9s} refused: {v['refused']}")
+            continue
+        c, p = v["calibration"], v["prediction"]
+        lines.append(f"  {scheme:9s} calibration {c['steps']} steps on {c['particles']} particles: "
+                     f"{1e3 * c['cpu_s_per_step']:.3g} ms/step ({c['cpu_s']:.1f} s)")
+        lines.append(f"  {'':9s} predicted {p['steps']} steps of {p['dt_s']:.3g} s, {p['particles_mean']:.0f} "
+                     f"particles on average ({p['particles_end']:.0f} at the end), {1e3 * p['cpu_s_per_step']:.3g} "
+                     f"ms/step: {p['cpu_s'] / 3600:.2f} h of CPU")
+    lines.append(f"recommended: {result['recommended']} ({result['why']})")
+    s = result["settings"]
+    lines.append("settings: " + (s if isinstance(s, str) else
+                                 f"{s['case']} ({s['knob']} = {s['value']}), {float(s['cpu_s_per_mm']):.0f} s of CPU per mm"))
+    return "\n".join(lines)
