@@ -36,6 +36,7 @@ import tempfile
 import time
 from dataclasses import asdict, dataclass
 
+from .preflight import _duration
 from .scene import Scene, SceneError
 
 __all__ = ["Calibration", "Prediction", "calibrate", "predict", "plan", "K_DT", "A_GROWTH", "B_GROWTH", "P_IMPLICIT"]
@@ -170,7 +171,7 @@ def describe(result: dict) -> str:
                      f"{1e3 * c['cpu_s_per_step']:.3g} ms/step ({c['cpu_s']:.1f} s)")
         lines.append(f"  {'':9s} predicted {p['steps']} steps of {p['dt_s']:.3g} s, {p['particles_mean']:.0f} "
                      f"particles on average ({p['particles_end']:.0f} at the end), {1e3 * p['cpu_s_per_step']:.3g} "
-                     f"ms/step: {p['cpu_s'] / 3600:.2f} h of CPU")
+                     f"ms/step: {_duration(p['cpu_s'])} of CPU")
     lines.append(f"recommended: {result['recommended']} ({result['why']})")
     s = result["settings"]
     lines.append("settings: " + (s if isinstance(s, str) else
