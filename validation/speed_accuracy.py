@@ -118,7 +118,7 @@ def references(cs: list[dict]) -> dict:
                                           "order": res.order, "levels": len(pts)}
                     continue
             ref[(scheme, key)] = {"value": float(pts[0][1]), "method": f"finest level h_min {pts[0][0]:g} mm",
-                                  "order": None, "levels": len(pts)}
+                                  "order": None, "levels": len(pts), "finest_h": pts[0][0]}
     return ref
 
 
@@ -138,6 +138,9 @@ def errors(cs: list[dict], ref: dict) -> list[dict]:
             b = best.get((c["scheme"], c["knob"]))
             v = c.get(key)
             e[f"err_{name}"] = (v - r["value"]) / r["value"] if (v is not None and r) else None
+            if r and "finest_h" in r and c["knob"] == "h_min_mm" and math.isclose(float(c["value"]), r["finest_h"]):
+                # this level is the reference itself (no extrapolation): its error is not known
+                e[f"err_{name}"] = None
             e[f"knob_err_{name}"] = ((v - b[key]) / b[key] if (v is not None and b is not None
                                                                 and b.get(key)) else None)
         out.append(e)
