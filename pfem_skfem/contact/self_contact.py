@@ -74,7 +74,7 @@ def _outward(x, a, b):
     return n, length
 
 
-def _neighbourhood(segments: np.ndarray, nnodes: int, hops: int = 2) -> tuple[np.ndarray, np.ndarray]:
+def _neighbourhood(segments: np.ndarray, nnodes: int) -> tuple[np.ndarray, np.ndarray]:
     """(previous, next) boundary node of every node along its loop (−1 off the boundary)."""
     prev = np.full(nnodes, -1, dtype=np.intp)
     nxt = np.full(nnodes, -1, dtype=np.intp)
@@ -275,8 +275,7 @@ class SelfContact:
         a_self = np.zeros_like(x_pred)
         for _sweep in range(2):
             for i, ia, ib, s in zip(node, a, b, xi):
-                sub = FacingPairs(np.array([i]), np.array([ia]), np.array([ib]))
-                _, s_now, g_now, n_now = _distance(x, sub.node, sub.a, sub.b)
+                _, _, g_now, n_now = _distance(x, np.array([i]), np.array([ia]), np.array([ib]))
                 if g_now[0] >= self.skin:
                     continue
                 n_vec = n_now[0]
