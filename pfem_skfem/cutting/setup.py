@@ -162,6 +162,7 @@ def build_mesh_objects(scene: Scene, material: JohnsonCook, state: State, triang
     imp = sc["implicit"]
     opts = implicit.NewtonOptions(tol=imp["tolerance"], correction_tol=imp["correction_tolerance"],
                                   reuse_factorization=imp["reuse_factorization"],
+                                  predictor=imp["predictor"],
                                   max_iterations=imp["max_iterations"],
                                   max_cuts=imp["max_cuts"])
     integrator = implicit.ImplicitIntegrator(problem, state, contact=timed, options=opts,

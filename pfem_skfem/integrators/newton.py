@@ -39,7 +39,11 @@ class NewtonOptions:
         element). Measured on the 5,337-particle cut resumed from an explicit state
         (``benchmarks/bench_cut.py``'s checkpoint), 12 steps: "zero" 5.5 iterations per step, no
         cut; "previous" 9.4, the same forces — the trapezoidal rule's velocity alternates there
-        and the previous increment is a poor guess — so it is not the default (issue 11).
+        and the previous increment is a poor guess. From a state the implicit scheme made itself
+        (``cut10_checkpoint_implicit``, 30 steps with 6 remeshes) it is the other way round:
+        "zero" 6.4, "previous" 5.5 iterations per step, so a cutting scene starts from the
+        previous increment (scene key ``[implicit] predictor``); the integrator's default stays
+        the paper's.
     reuse_factorization
         Modified Newton where Newton is already fast (issue 11): after an iteration that reduced
         the scaled residual by 10× or more, the next one solves with the same factorization
