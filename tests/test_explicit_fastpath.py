@@ -299,8 +299,10 @@ def test_pressure_factorization_symmetric_mode_equals_pivoted_lu():
 
 
 def test_workspace_reused_over_steps_equals_fresh_workspace():
-    """A workspace reused over steps (θ*ᵐ and ēᵖⁿ recomputed only where θ*, ēᵖ changed) gives
-    bit-for-bit the outputs of a fresh workspace, which evaluates every power."""
+    """A workspace reused over steps (θ*ᵐ, ēᵖⁿ and ln J recomputed only where θ*, ēᵖ, J changed,
+    as series about the last pow/log where the change is small) gives the outputs of a fresh
+    workspace, which calls pow and log everywhere: the powers to 4 ulp, the outputs to the Newton
+    tolerance (1e-12 of ‖s_tr‖: an ulp may move a point's convergence by one sweep)."""
     n = 400
     f, state, T = _random_points(n, seed=21)
     mat, dt = AISI_4340, 1e-8
@@ -309,9 +311,11 @@ def test_workspace_reused_over_steps_equals_fresh_workspace():
     for step in range(4):
         if step:                       # a part of the points heats and yields, the rest does not
             T = T.copy()
-            T[rng.choice(n, 60, replace=False)] += 5.0
+            T[rng.choice(n, 60, replace=False)] += 5.0        # past the series radius: pow
+            T[rng.choice(n, 100, replace=False)] += 1e-3      # within it: the series
             eps = state.eps_p.copy()
             eps[rng.choice(n, 40, replace=False)] += 1e-3
+            eps[rng.choice(n, 100, replace=False)] *= 1.0 + 1e-6
             state = MaterialState(state.be_bar, eps, state.J)
         fresh, out_fresh, _ = _workspace_run(f, state, T, dt, mat)
         if reused is None:
@@ -326,5 +330,9 @@ def test_workspace_reused_over_steps_equals_fresh_workspace():
         reused.run(state.be_bar, state.eps_p, dt, SIGMA_IRREDUCIBLE, np.zeros(n), np.zeros(n), out["be"],
                    out["eps"], out["s"], out["sigma"], out["rate"], out["heat"], out["share"])
         for k in ("be", "s", "sigma", "eps", "rate", "heat"):   # (share: SIGMA_NONE only)
-            assert np.array_equal(out[k], out_fresh[k]), k
-        assert np.array_equal(reused._thpow, fresh._thpow) and np.array_equal(reused._hpow, fresh._hpow)
+            scale = np.max(np.abs(out_fresh[k]))
+            np.testing.assert_allclose(out[k], out_fresh[k], rtol=1e-10, atol=1e-12 * scale, err_msg=k)
+        ulp4 = 4 * np.finfo(float).eps
+        np.testing.assert_allclose(reused._thpow, fresh._thpow, rtol=ulp4, atol=0)
+        np.testing.assert_allclose(reused._hpow, fresh._hpow, rtol=ulp4, atol=0)
+        np.testing.assert_allclose(reused.logJ, fresh.logJ, rtol=2 * ulp4, atol=np.finfo(float).eps)

@@ -546,3 +546,61 @@ def test_hardening_powers_equal_numpy_pow():
     ulp4 = 4 * np.finfo(float).eps
     np.testing.assert_allclose(W[rr.P], np.power(eps, n_exp), rtol=ulp4, atol=0)
     np.testing.assert_allclose(W[rr.D], np.power(W[rr.ARGD], n_exp - 1.0), rtol=ulp4, atol=0)
+
+
+def test_anchored_power_equals_numpy_pow_without_drift():
+    """Issue 11: θ*ᵐ and max(ēᵖ_n, 0)ⁿ of the workspace, updated where the argument changed as the
+    binomial series about the last pow call, equal numpy's pow to 4 ulp after 3,000 small steps
+    (no drift: each value is one series away from a pow), across re-anchoring jumps, at zero, and
+    for an exponent beyond the series' range (pow)."""
+    from pfem_skfem.material.workspace import _anchored_power
+
+    rng = np.random.default_rng(11)
+    n = 64
+    ulp4 = 4 * np.finfo(float).eps
+    for exponent in (AISI_4340.m, AISI_4340.n, 7.5):
+        x = rng.uniform(0.05, 0.9, n)
+        x[:4] = 0.0                                   # θ* = 0 (room temperature): never an anchor
+        seen, anchor, out = np.full(n, np.nan), np.zeros((2, n)), np.empty(n)
+        series_used = 0
+        for k in range(3000):
+            step = rng.normal(0.0, 2e-6, n) * x          # ~1e-6 relative, as an explicit step
+            if k % 500 == 250:
+                step[4:8] = 0.01 * x[4:8]               # a jump past the radius: re-anchored
+            step[8:12] = 0.0                             # unchanged points are skipped
+            x_new = np.clip(x + step, 0.0, 0.999)
+            changed = (x_new != x) & (x_new > 0)
+            x = x_new
+            before = anchor[0].copy()
+            _anchored_power(x, seen, anchor, exponent, out)
+            series_used += np.count_nonzero((anchor[0] == before) & changed)
+            np.testing.assert_allclose(out, np.power(x, exponent), rtol=ulp4, atol=0)
+        if exponent <= 6.0:
+            assert series_used > 0.9 * 3000 * (n - 8)      # the series path, not pow, was taken
+        else:
+            assert series_used == 0
+
+
+def test_anchored_log_equals_numpy_log_without_drift():
+    """Issue 11: ln J of the workspace as the log1p series about the last log call equals numpy's
+    log to 2 ulp of |ln J| + 2⁻⁵² (J = 1 + δ itself carries 1 ulp of 1), over 3,000 steps of
+    ~1e-6 relative, across re-anchoring jumps and J < 1, J > 1."""
+    from pfem_skfem.material.workspace import _anchored_log
+
+    rng = np.random.default_rng(12)
+    n = 64
+    J = np.concatenate([rng.uniform(0.7, 1.4, n - 8), 1.0 + 1e-9 * rng.standard_normal(8)])
+    anchor, out = np.zeros((2, n)), np.empty(n)
+    series = 0
+    eps = np.finfo(float).eps
+    for k in range(3000):
+        step = rng.normal(0.0, 1e-6, n) * J
+        if k % 400 == 200:
+            step[:6] = 0.05 * J[:6]
+        J = J + step
+        before = anchor[0].copy()
+        _anchored_log(J, anchor, out)
+        series += np.count_nonzero(anchor[0] == before)
+        ref = np.log(J)
+        assert np.all(np.abs(out - ref) <= 2 * eps * np.abs(ref) + eps)
+    assert series > 0.9 * 3000 * n

@@ -33,8 +33,10 @@ def tool_forces(contact_force_on_workpiece):
         Minus the x and y sums (action–reaction). With the tool moving in −x both are positive in
         ordinary cutting: F_c resists the motion, F_f pushes the tool up.
     """
-    F = -np.asarray(contact_force_on_workpiece, dtype=float).reshape(-1, 2).sum(axis=0)
-    return float(F[0]), float(F[1])
+    f = np.asarray(contact_force_on_workpiece, dtype=float).reshape(-1, 2)
+    # one column at a time: numpy's sum(axis=0) of an (n, 2) array loops over n rows of two
+    # (105 against 6 µs at 5.3k particles, issue 11: 5 % of an explicit step)
+    return -float(f[:, 0].sum()), -float(f[:, 1].sum())
 
 
 class ToolContact:

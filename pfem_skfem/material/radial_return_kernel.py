@@ -100,10 +100,15 @@ def det_scale(d):
     return d ** (-2.0 / 3.0)
 
 
+#: the largest exponent :func:`binomial_series` is used for (a larger one takes pow)
+SERIES_MAX_EXPONENT = 6.0
+
+
 @numba.njit(inline="always")
 def binomial_series(x, a):
-    """(1 + x)ᵃ for |x| < 2⁻¹⁰ and |a| ≤ 1: Σ_{k≤5} C(a, k) xᵏ (the first omitted term is below
-    9e-19 relative, far under an ulp)."""
+    """(1 + x)ᵃ for |x| < 2⁻¹⁰ and −1 ≤ a ≤ 6 (the Johnson–Cook exponents n, m): Σ_{k≤5} C(a, k) xᵏ
+    (|C(a, 6)| ≤ 1 there, so the first omitted term is below 2⁻⁶⁰ ≈ 9e-19 relative, far under an
+    ulp)."""
     c1 = a
     c2 = c1 * (a - 1.0) / 2.0
     c3 = c2 * (a - 2.0) / 3.0
@@ -203,7 +208,7 @@ def hardening_powers(m, act, W, eps0, hpow, prm):
         k = act[j]
         eps = W[ARGP, j]
         base = eps0[k]
-        if base > 0.0 and eps >= base and eps - base < DET_SERIES_RADIUS * base:
+        if base > 0.0 and eps >= base and eps - base < DET_SERIES_RADIUS * base and n <= SERIES_MAX_EXPONENT:
             pw = hpow[k] * binomial_series((eps - base) / base, n)
         else:
             pw = eps ** n

@@ -8,7 +8,9 @@ are avoided (issue 11), because numpy has a SIMD ``pow`` only on some CPUs (AVX-
 point; elsewhere libm's, 20–70 ns): det(f)^(−2/3) and the hardening powers of the Newton sweeps,
 which change by ~1e-5 relative in a step, are binomial series about their start-of-step values
 (:func:`.radial_return_kernel.det_scale`, :func:`.radial_return_kernel.hardening_powers`), and
-the Newton on Δγ starts from the previous step's plastic rate where the caller gives it.
+the Newton on Δγ starts from the previous step's plastic rate where the caller gives it. The
+start-of-step powers θ*ᵐ and max(ēᵖ_n, 0)ⁿ are evaluated only where their argument changed, and
+there as the binomial series about the last point where ``pow`` was called (:func:`_anchored_power`).
 
 Units: MPa, K, s. Symmetric tensors ``(n, 4)`` [xx, yy, xy, zz].
 """
@@ -84,11 +86,13 @@ class ReturnMappingWorkspace:
         self.sweeps = 0                #: Newton sweeps of the last run
         self.n_plastic = 0             #: plastic points of the last run
         # θ*ᵐ and max(ēᵖ_n, 0)ⁿ are recomputed only where their argument changed since the last
-        # run (issue 11): an explicit step changes θ* near the tool and ēᵖ at the plastic points
-        # only, and numpy's pow is the costliest part of the return mapping on a large mesh.
-        # Same argument, same ufunc: the values are the ones a full np.power gives, bit for bit.
+        # run (issue 11): an explicit step changes θ* where heat flows and ēᵖ at the plastic
+        # points only, each by ~1e-6 relative, and pow is the costliest part of the return mapping
+        # on a large mesh: there the value is the binomial series about the anchor, the argument
+        # of the last pow call of the point (:func:`_anchored_power`)
         self._theta_seen, self._eps0_seen = np.full(n, np.nan), np.full(n, np.nan)
-        self._chg_idx, self._chg_arg, self._chg_val = np.empty(n, dtype=np.int64), np.empty(n), np.empty(n)
+        self._theta_anchor, self._eps0_anchor = np.zeros((2, n)), np.zeros((2, n))
+        self._J_anchor = np.zeros((2, n))    # (J_a, ln J_a) of :func:`_anchored_log`
 
     def run(self, be_n, eps_n, dt: float, sigma_mode: int, p_bar, dV0, be_out, eps_out, s_out,
             sigma_out, rate_out, heat_out, vol_share, power_out=None, rate_guess=None) -> int:
@@ -112,8 +116,8 @@ class ReturnMappingWorkspace:
             power_out = self.plastic_power
         mat, W, act, prm = self.material, self._W, self._act, self.prm
         rd = self.rate_dependent
-        self._power_where_changed(self.theta, self._theta_seen, mat.m, self._thpow)
-        self._power_where_changed(self.eps0, self._eps0_seen, mat.n, self._hpow)
+        _anchored_power(self.theta, self._theta_seen, self._theta_anchor, mat.m, self._thpow)
+        _anchored_power(self.eps0, self._eps0_seen, self._eps0_anchor, mat.n, self._hpow)
         m = rr.trial(self.f4, be_n, eps_n, self.det, self.theta, self._thpow, self._hpow, prm,
                      self._btr, self.s_trial, self.norm_tr, self.mu_bar, self.therm, self._slope_arg,
                      self.flow_stress, be_out, eps_out, rate_out, heat_out, self.plastic, act, W)
@@ -135,18 +139,11 @@ class ReturnMappingWorkspace:
                                     self.dsigma_deps, self.dsigma_drate)
                 if m == 0:
                     break
-        np.log(self.J, out=self.logJ)
+        _anchored_log(self.J, self._J_anchor, self.logJ)
         rr.finish(self.plastic, self._btr, self.s_trial, self.norm_tr, self.mu_bar, eps_n, self.J,
                   self.logJ, self.delta_gamma, self.flow_stress, dt, prm, sigma_mode, p_bar, dV0,
                   be_out, eps_out, s_out, sigma_out, rate_out, heat_out, vol_share, power_out)
         return m
-
-    def _power_where_changed(self, x, seen, exponent: float, out) -> None:
-        """out = x**exponent (np.power), evaluated only where x differs from ``seen`` (then updated)."""
-        k = _gather_changed(x, seen, self._chg_idx, self._chg_arg)
-        if k:
-            np.power(self._chg_arg[:k], exponent, out=self._chg_val[:k])
-            _scatter_values(self._chg_idx, self._chg_val, k, out)
 
     def complete(self, s, normal_out, tau_out) -> None:
         """After :meth:`run`: the normal n = s_tr/‖s_tr‖ and τ = s + κ ln J 1 (n, 4) at every point,
@@ -161,20 +158,50 @@ class ReturnMappingWorkspace:
 _NO_GUESS = np.empty(0)
 
 
-@numba.njit(cache=True)
-def _gather_changed(x, seen, idx, arg):
-    """Indices and values of x that differ from ``seen`` (NaN = never seen); ``seen`` ← x there."""
-    k = 0
+@numba.njit(cache=True, error_model="numpy")
+def _anchored_power(x, seen, anchor, exponent, out):
+    """out_i = x_iᵃ (a = ``exponent``) where x_i differs from ``seen_i`` (NaN: never seen);
+    ``seen`` ← x there.
+
+    ``anchor`` (2, n) holds per point the argument x_a of its last ``pow`` call and x_aᵃ. Within
+    2⁻¹⁰ of x_a, xᵃ = x_aᵃ (1 + (x − x_a)/x_a)ᵃ by :func:`.radial_return_kernel.binomial_series`
+    (no pow; a few ulp from it, and no drift over many steps, since every value is one series
+    away from a pow); elsewhere pow, and x becomes the anchor. x_a = 0 (θ* = 0, virgin ēᵖ) is
+    never an anchor."""
     for i in range(x.shape[0]):
-        if not (x[i] == seen[i]):
-            idx[k] = i
-            arg[k] = x[i]
-            seen[i] = x[i]
-            k += 1
-    return k
+        xi = x[i]
+        if xi == seen[i]:
+            continue
+        seen[i] = xi
+        xa = anchor[0, i]
+        if xa > 0.0 and abs(xi - xa) < rr.DET_SERIES_RADIUS * xa and exponent <= rr.SERIES_MAX_EXPONENT:
+            out[i] = anchor[1, i] * rr.binomial_series((xi - xa) / xa, exponent)
+        else:
+            v = xi ** exponent
+            out[i] = v
+            anchor[0, i] = xi
+            anchor[1, i] = v
 
 
-@numba.njit(cache=True)
-def _scatter_values(idx, val, k, out):
-    for j in range(k):
-        out[idx[j]] = val[j]
+#: log(1 + r) = Σ_{k≤6} (−1)^(k+1) rᵏ/k for |r| < 2⁻¹⁰: the first omitted term is below 2⁻⁷⁰/7
+_LOG1P_SERIES_RADIUS = 2.0 ** -10
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _anchored_log(J, anchor, out):
+    """out = ln J (J > 0) as ln J_a + log1p((J − J_a)/J_a), the series summed to r⁶, within
+    2⁻¹⁰ of the anchor J_a (``anchor`` (2, n): J_a, ln J_a; the argument of the point's last
+    ``log`` call), else ``log`` and J becomes the anchor (issue 11: an explicit step changes J by
+    ~1e-6 relative, and the series is half the cost of libm's log). Equal to numpy's log to
+    ~1e-16 absolute, no drift over steps (each value is one series away from a log)."""
+    for i in range(J.shape[0]):
+        Ji = J[i]
+        Ja = anchor[0, i]
+        if Ja > 0.0 and abs(Ji - Ja) < _LOG1P_SERIES_RADIUS * Ja:
+            r = (Ji - Ja) / Ja
+            out[i] = anchor[1, i] + r * (1.0 + r * (-0.5 + r * (1.0 / 3.0 + r * (-0.25 + r * (0.2 + r * (-1.0 / 6.0))))))
+        else:
+            v = np.log(Ji)
+            out[i] = v
+            anchor[0, i] = Ji
+            anchor[1, i] = v
