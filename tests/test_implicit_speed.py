@@ -111,3 +111,41 @@ def test_reused_factorization_reaches_the_same_states_with_fewer_factorizations(
     scale = np.abs(full.u).max()
     assert np.max(np.abs(modified.u - full.u)) <= 1e-5 * scale
     assert np.max(np.abs(modified.p - full.p)) <= 1e-4 * np.abs(full.p).max()
+
+
+def test_predictor_increment_is_carried_over_a_remesh(tmp_path):
+    """Issue 11: right after a remesh the implicit integrator of the new mesh starts Newton from
+    the last increment of the old one, transferred per particle: surviving particles keep their
+    ū and Δp exactly, inserted ones get the mean of their old element's vertices; the seed is
+    refused in the wrong shape."""
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).parent))
+    from test_resume import coarse_scene
+    from pfem_skfem.cutting import CuttingRun
+
+    run = CuttingRun(coarse_scene("implicit", travel=0.01), tmp_path / "cut", progress=False)
+    remeshes = run.c.remeshes
+    before = None
+    for _ in range(40):
+        run._advance()                   # the step, then (_after_step) the remesh when it is due
+        last = run.integrator.last_increment(run.state)
+        before = (run.state.step, {tuple(k): (d, p) for k, d, p in zip(run.x0, last[1], last[2])},
+                  last[0])
+        run._after_step()
+        if run.c.remeshes > remeshes:
+            break
+    assert run.c.remeshes > remeshes and before is not None and before[0] == run.state.step
+    carried = run.integrator.last_increment(run.state)
+    assert carried is not None and carried[0] == before[2]
+    h, du, dp = carried
+    assert du.shape == run.state.x.shape and dp.shape == run.state.p.shape
+    survived = [i for i, k in enumerate(map(tuple, run.x0)) if k in before[1]]
+    assert len(survived) > 0.9 * run.state.x.shape[0]
+    for i in survived:
+        d_old, p_old = before[1][tuple(run.x0[i])]
+        assert np.array_equal(du[i], d_old) and dp[i] == p_old
+    assert np.abs(du).max() > 0.0
+    with pytest.raises(ValueError, match="du must be"):
+        run.integrator.seed_increment(run.state, h, du[:-1], dp)

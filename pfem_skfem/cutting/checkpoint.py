@@ -21,7 +21,7 @@ from ..fem import State
 from .fields import pack_state, unpack_state
 
 __all__ = ["Counters", "RunFolderError", "prepare_run_folder", "write_checkpoint", "read_checkpoint",
-           "metadata", "restore"]
+           "metadata", "restore", "restore_predictor"]
 
 #: files whose presence makes a folder a run folder (one of them is written at a run's start)
 RUN_FILES = ("scene.toml", "summary.json", "checkpoint.npz", "forces.csv")
@@ -109,14 +109,21 @@ class Counters:
 def write_checkpoint(path: Path, state: State, x0: np.ndarray, triangles: np.ndarray,
                      segments: np.ndarray, counters: Counters, scheme: str, *,
                      filter_state: np.ndarray | None = None,
-                     cadence_min_quality: float | None = None) -> None:
+                     cadence_min_quality: float | None = None, predictor: dict | None = None) -> None:
     """Write ``path`` (``.npz``) atomically: mesh, fields, time, counters and scheme, the force
-    filter's state ``filter_state`` and the remesh cadence's current ``cadence_min_quality``."""
+    filter's state ``filter_state``, the remesh cadence's current ``cadence_min_quality`` and
+    the implicit predictor's carried increment ``predictor`` (``{"t", "step", "h", "du", "dp"}``,
+    :meth:`CuttingRun._remesh`; a resumed run then starts Newton from it as the uninterrupted one)."""
     path = Path(path)
     meta = {"t": state.t, "step": state.step, "dt": state.dt, "counters": counters.__dict__,
             "cadence_travel": counters.travel_since_remesh, "scheme": scheme,
             "cadence_min_quality": cadence_min_quality}
     extra = {} if filter_state is None else {"filter_zi": np.asarray(filter_state, dtype=float)}
+    if predictor is not None:
+        meta["predictor"] = {"t": predictor["t"], "step": predictor["step"], "h": predictor["h"]}
+        extra["predictor_du"] = np.asarray(predictor["du"], dtype=float)
+        if predictor.get("dp") is not None:
+            extra["predictor_dp"] = np.asarray(predictor["dp"], dtype=float)
     tmp = path.with_name(path.stem + ".tmp.npz")
     np.savez(tmp, meta=np.array(json.dumps(meta)), triangles=triangles, segments=segments,
              **pack_state(state, x0), **extra)
@@ -138,6 +145,15 @@ def read_checkpoint(path: Path) -> dict:
 def metadata(ck: dict) -> dict:
     """Time, step, time step, counters and scheme of a checkpoint read by :func:`read_checkpoint`."""
     return json.loads(str(ck["meta"]))
+
+
+def restore_predictor(ck: dict) -> dict | None:
+    """The implicit predictor's carried increment of a checkpoint (:func:`write_checkpoint`), or
+    None (none stored, or a checkpoint written before it was)."""
+    pr = metadata(ck).get("predictor")
+    if pr is None or "predictor_du" not in ck:
+        return None
+    return dict(pr, du=ck["predictor_du"], dp=ck.get("predictor_dp"))
 
 
 def restore(ck: dict) -> tuple[State, np.ndarray, np.ndarray, np.ndarray, Counters, dict]:

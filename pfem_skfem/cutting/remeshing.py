@@ -20,20 +20,28 @@ __all__ = ["remesh_state"]
 
 
 def remesh_state(s: State, x0: np.ndarray, triangles: np.ndarray, segments: np.ndarray,
-                 tool: Tool, options, *, mixed: bool, kappa: float):
+                 tool: Tool, options, *, mixed: bool, kappa: float, extra_nodal: dict | None = None):
     """Remesh ``s`` (particles ``x0`` at the start of the run, mesh ``triangles`` (nelem, 3) and
     boundary ``segments``) with ``options`` (:class:`~pfem_skfem.pfem.RemeshOptions`) around
     ``tool`` (the tool at ``s.t``).
 
-    Returns ``(state, x0, triangles, segments, record)`` on the new cloud; the new state carries no
-    contact force (that was the force of the last step on the old mesh). ``mixed``: J of each new
-    element from the transferred pressure and the bulk modulus ``kappa`` (MPa). Raises
+    The new state lives on the new cloud. ``mixed``: J of each new
+    element from the transferred pressure and the bulk modulus ``kappa`` (MPa). ``extra_nodal``:
+    more per-particle arrays (name → (nnodes, ...)) to transfer like the state's nodal fields.
+    Returns ``(state, x0, triangles, segments, record, extra)``, ``extra`` the ``extra_nodal``
+    arrays on the new particles (empty without them). Raises
     :class:`~pfem_skfem.integrators.NumericalFailure` (kind ``"remesh"``) if remeshing fails.
     """
+    nodal = nodal_fields(s, x0)
+    extra = dict(extra_nodal or {})
+    clash = set(extra) & set(nodal)
+    if clash:
+        raise ValueError(f"extra_nodal names clash with the state's nodal fields: {sorted(clash)}")
+    nodal.update(extra)
     try:
         # the indicator is σ_JC ė^p per unit reference volume, read from the stored plastic power
         # (rebuilding it from the heat source would divide by η_p, which may be 0)
-        res = remesh.remesh(s.x.T, segments, element_fields(s), nodal_fields(s, x0), triangles.T,
+        res = remesh.remesh(s.x.T, segments, element_fields(s), nodal, triangles.T,
                             options, plastic_power=s.plastic_power * s.material.J, obstacle=tool,
                             displacement_fields=("u",), build_mesh=False, log_level=logging.DEBUG)
     except RemeshError as err:
@@ -52,4 +60,5 @@ def remesh_state(s: State, x0: np.ndarray, triangles: np.ndarray, segments: np.n
     # across a remesh instead of restarting from zero)
     state, new_x0 = state_from_fields(e, n, np.ascontiguousarray(res.points.T), t=s.t, step=s.step,
                                       dt=s.dt)
-    return state, new_x0, new_triangles, res.segments, res.record
+    extra_new = {k: np.ascontiguousarray(n[k]) for k in extra}
+    return state, new_x0, new_triangles, res.segments, res.record, extra_new

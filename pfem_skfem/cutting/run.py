@@ -89,6 +89,7 @@ class CuttingRun:
         self._rescued = False
         self._last_force = (0.0, 0.0)
         self._resume_point: dict | None = None   # see _snapshot
+        self._predictor: dict | None = None      # the increment carried over the last remesh
         self._melt_nodes, self._melt_warned = 0, False
         self.scheme = sc["scheme"]["name"]
         self.material = scene.material()
@@ -105,6 +106,7 @@ class CuttingRun:
             (self.out / "scene.toml").write_text(scene.to_toml())
         else:
             self.state, self.x0, self.triangles, self.segments, self.c, meta = checkpoint.restore(_resume)
+            self._predictor = checkpoint.restore_predictor(_resume)
             self.cadence.advance(meta["cadence_travel"])
             if meta.get("cadence_min_quality") is not None:
                 # lowered at each remesh to the new mesh's own quality (see _remesh)
@@ -123,6 +125,7 @@ class CuttingRun:
                                   resume=resume, truncate_after=t_resume,
                                   filter_state=None if _resume is None else _resume.get("filter_zi"))
         self._build_mesh_objects()
+        self._seed_predictor()
 
     def _build_mesh_objects(self):
         """Problem, boundary conditions, contact candidates and integrator of the current mesh."""
@@ -336,10 +339,19 @@ class CuttingRun:
                                      check_tool_penetration(self.tool0.position(s.t), s, h_min))
         if not self.scene.data["physics"]["self_contact"]:
             check_self_contact(s, self.segments, h_min, self.V * s.t)
-        self.state, self.x0, self.triangles, self.segments, rec = remesh_state(
+        # the implicit predictor's last increment goes on per particle to the next mesh (issue 11:
+        # a fresh mesh otherwise starts Newton from zero, 1-2 more iterations every 5 steps)
+        last = getattr(self.integrator, "last_increment", lambda _: None)(s)
+        carry = {} if last is None else {"predictor_du": last[1]}
+        if last is not None and last[2] is not None:
+            carry["predictor_dp"] = last[2]
+        self.state, self.x0, self.triangles, self.segments, rec, carried = remesh_state(
             s, self.x0, self.triangles, self.segments, self.tool0.position(s.t), self.remesh_options,
             mixed=self.scene.data["scheme"]["formulation"] in ("mixed", "nodal_pressure"),
-            kappa=self.material.kappa)
+            kappa=self.material.kappa, extra_nodal=carry)
+        self._predictor = None if last is None else {
+            "t": self.state.t, "step": self.state.step, "h": last[0], "du": carried["predictor_du"],
+            "dp": carried.get("predictor_dp")}
         c = self.c
         c.remeshes += 1
         c.inserted += rec.n_inserted
@@ -357,7 +369,17 @@ class CuttingRun:
         q = self.scene.data["remesh"]["min_quality"]
         self.cadence.min_quality = min(q, 0.5 * rec.min_quality) if np.isfinite(rec.min_quality) else q
         self._build_mesh_objects()
+        self._seed_predictor()
         c.wall["remesh"] += time.perf_counter() - tic
+
+    def _seed_predictor(self):
+        """Hand the carried increment (:attr:`_predictor`, if it ends at the present state) to the
+        implicit integrator of the present mesh."""
+        pr = self._predictor
+        if pr is None or pr["t"] != self.state.t or pr["step"] != self.state.step:
+            return
+        if hasattr(self.integrator, "seed_increment"):
+            self.integrator.seed_increment(self.state, pr["h"], pr["du"], pr["dp"])
 
     # ------------------------------------------------------------------ output
     def _track(self, s: State):
@@ -401,9 +423,13 @@ class CuttingRun:
 
     def _here(self) -> dict:
         """The run's resumable state now (not copied): what a checkpoint holds."""
+        pr = self._predictor
+        if pr is not None and (pr["t"] != self.state.t or pr["step"] != self.state.step):
+            pr = None                  # a carried increment belongs to the state right after a remesh
         return {"state": self.state, "x0": self.x0, "triangles": self.triangles,
                 "segments": self.segments, "counters": self.c,
-                "filter_state": self.forces.filter_state, "cadence_min_quality": self.cadence.min_quality}
+                "filter_state": self.forces.filter_state, "cadence_min_quality": self.cadence.min_quality,
+                "predictor": pr}
 
     def _snapshot(self):
         """Remember the present as the last resume point (deep copies: later steps may reuse the
@@ -422,7 +448,7 @@ class CuttingRun:
         counters.wall = dict(self.c.wall)
         checkpoint.write_checkpoint(self.out / "checkpoint.npz", p["state"], p["x0"], p["triangles"],
                                     p["segments"], counters, self.scheme, filter_state=p["filter_state"],
-                                    cadence_min_quality=p["cadence_min_quality"])
+                                    cadence_min_quality=p["cadence_min_quality"], predictor=p["predictor"])
         if point is None and self.travel < self.travel_total * (1 - 1e-12):
             # a long run reports its progress: summary.json is rewritten at every checkpoint
             write_summary(self.out / "summary.json", metrics.summary(self, "running"))

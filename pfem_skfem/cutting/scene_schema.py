@@ -232,9 +232,10 @@ SCHEMA: dict[str, dict[str, Key]] = {
                                        "last factorization (issue 11: 1.22x per step on the paper's "
                                        "mesh, benchmarks/bench_cut.py); false = full Newton"),
         # issue 11: the paper's mesh from the implicit bench checkpoint, 30 steps with 6 remeshes:
-        # "zero" 6.4 Newton iterations per step, "previous" 5.5 (345 -> 255 ms CPU per step, the
-        # forces of the last step equal to 2e-6). The reduced cut (validation/reduced_cut.py, 0.4 mm):
-        # steady F_c / F_f 184.45 / 56.48 N/mm ("zero") and 185.10 / 56.45 ("previous") against
+        # "zero" 6.4 Newton iterations per step, "previous" 5.3 with the increment carried over
+        # each remesh (345 -> 217 ms CPU per step, the forces of the last step equal to 2e-6). The
+        # reduced cut (validation/reduced_cut.py, 0.4 mm): 5.52 -> 5.28 iterations, 58 -> 45 s CPU,
+        # steady F_c / F_f 184.45 / 56.48 N/mm ("zero") and 185.49 / 56.62 ("previous") against
         # 185.0 / 56.6 at tolerance 1e-6: both inside the spread the tolerance itself leaves
         "predictor": Key(str, "previous", choices=("zero", "previous"),
                          doc="Newton start: zero increment (the paper's) or the last accepted "

@@ -168,6 +168,32 @@ class ImplicitIntegrator:
         self.heat = (ImplicitHeat(problem, state, self.dV0, tol=thermal_tol, assembly=assembly, solver=solver)
                      if problem.thermal else None)
 
+    # ------------------------------------------------------------------ predictor across meshes
+    def last_increment(self, s: State):
+        """The last accepted increment, ``(h, ū (nnodes, 2) mm, Δp (nnodes,) MPa or None)``, if it
+        ends at ``s`` (same time and step), else None: what the next step's predictor
+        (``NewtonOptions.predictor="previous"``) starts from. A run hands it, transferred per
+        particle, to the integrator of the next mesh (:meth:`seed_increment`)."""
+        last = self._last_increment
+        if last is None or last[0] != s.t or last[1] != s.step:
+            return None
+        return last[2], last[3], (last[4] if self.np_ else None)
+
+    def seed_increment(self, s: State, h: float, du: np.ndarray, dp: np.ndarray | None) -> None:
+        """Start the predictor of this mesh from an increment of step size ``h`` (s) that ended at
+        ``s``: ū ``du`` (nnodes, 2) mm and Δp ``dp`` (nnodes,) MPa on this mesh's particles
+        (:meth:`last_increment` of the previous mesh, transferred by the remesh)."""
+        du = np.asarray(du, dtype=float)
+        if du.shape != (self.nn, 2) or not h > 0.0:
+            raise ValueError(f"seed_increment: du must be ({self.nn}, 2) and h > 0, got {du.shape}, {h}")
+        if self.np_:
+            dp = np.zeros(self.np_) if dp is None else np.asarray(dp, dtype=float)
+            if dp.shape != (self.np_,):
+                raise ValueError(f"seed_increment: dp must be ({self.np_},), got {dp.shape}")
+        else:
+            dp = np.zeros(0)
+        self._last_increment = (s.t, s.step, float(h), du, dp)
+
     # ------------------------------------------------------------------ residual and tangent
     def _evaluate(self, s: State, x: np.ndarray, p: np.ndarray, h: float, t_new: float, F_n_inv) -> _Evaluation:
         prob = self.problem
