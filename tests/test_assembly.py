@@ -254,3 +254,39 @@ def test_auto_solver_resolves_to_an_installed_one():
     s = State.initial(points, tri.shape[0], 293.0)
     integ = implicit.ImplicitIntegrator(prob, s)
     assert integ.solver == expected and integ.heat.solver == "splu"   # heat: SuperLU (thermal.py)
+
+
+def _pattern_by_unique_keys(edofs, order, ndofs):
+    """The construction FixedPattern had before its compiled kernel: every element entry's key
+    col·n + row, sorted and made unique (the oracle of the test below)."""
+    n = order.size
+    local = np.full(ndofs, -1, dtype=np.int64)
+    local[order] = np.arange(n)
+    le = local[edofs]
+    k = le.shape[1]
+    rows = np.broadcast_to(le[:, :, None], (le.shape[0], k, k)).ravel()
+    cols = np.broadcast_to(le[:, None, :], (le.shape[0], k, k)).ravel()
+    ok = (rows >= 0) & (cols >= 0)
+    ukeys, inv = np.unique(cols[ok] * n + rows[ok], return_inverse=True)
+    scatter = np.full(rows.size, -1, dtype=np.int64)
+    scatter[ok] = inv
+    counts = np.bincount(ukeys // n, minlength=n)
+    return np.concatenate([[0], np.cumsum(counts)]), ukeys % n, scatter.reshape(le.shape[0], k, k), ukeys
+
+
+@pytest.mark.parametrize("mixed", [False, True])
+def test_fixed_pattern_kernel_equals_unique_keys(distorted, mixed):
+    """Issue 11: the compiled CSC pattern and scatter map of FixedPattern equal the unique sorted
+    keys of every element entry, on a distorted mesh with eliminated DOFs and a permuted order."""
+    x, t = distorted[1], distorted[2]
+    nn = x.shape[0]
+    edofs = assembly.element_dofs(t, nn, mixed)
+    ndofs = (3 if mixed else 2) * nn
+    rng = np.random.default_rng(4)
+    free = np.setdiff1d(np.arange(ndofs), rng.choice(ndofs, ndofs // 7, replace=False))
+    order = rng.permutation(free)
+    pat = assembly.FixedPattern(edofs, order, ndofs)
+    indptr, indices, scatter, keys = _pattern_by_unique_keys(edofs, order, ndofs)
+    assert np.array_equal(pat.indptr, indptr) and np.array_equal(pat.indices, indices)
+    assert np.array_equal(pat.scatter, scatter) and np.array_equal(pat.keys, keys)
+    assert pat.nnz == keys.size and (pat.scatter < 0).any()

@@ -133,3 +133,11 @@ def test_volume_ratio_from_pressure_inverts_the_constitutive_pressure():
     np.testing.assert_allclose(kappa * np.log(J) / J, p, rtol=1e-12, atol=1e-9)
     with pytest.raises(ValueError, match="beyond"):
         volume_ratio_from_pressure(np.array([kappa]), kappa)
+
+
+def test_compose_equals_einsum_bit_for_bit():
+    """kinematics.compose (f = F F_n⁻¹ of the implicit residual, written out per entry) is the
+    einsum it replaced, to the bit (the same two products and one sum per entry)."""
+    rng = np.random.default_rng(8)
+    A, B = rng.normal(size=(2, 5000, 2, 2))
+    assert np.array_equal(kinematics.compose(A, B), np.einsum("eij,ejk->eik", A, B))

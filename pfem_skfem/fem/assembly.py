@@ -95,21 +95,16 @@ class FixedPattern:
         local = np.full(ndofs, -1, dtype=np.int64)
         local[order] = np.arange(order.size)
         self.local = local
-        le = local[edofs]                                   # (ne, k)
-        k = le.shape[1]
-        rows = np.broadcast_to(le[:, :, None], (le.shape[0], k, k)).ravel()
-        cols = np.broadcast_to(le[:, None, :], (le.shape[0], k, k)).ravel()
-        ok = (rows >= 0) & (cols >= 0)
-        keys = cols[ok] * self.n + rows[ok]                 # column-major key: CSC order
-        ukeys, inv = np.unique(keys, return_inverse=True)
-        scatter = np.full(rows.size, -1, dtype=np.int64)
-        scatter[ok] = inv
-        self.scatter = scatter.reshape(le.shape[0], k, k)
-        self.keys = ukeys
-        self.indices = (ukeys % self.n).astype(np.int32)
-        counts = np.bincount(ukeys // self.n, minlength=self.n)
-        self.indptr = np.concatenate([[0], np.cumsum(counts)]).astype(np.int32)
-        self.nnz = ukeys.size
+        le = np.ascontiguousarray(local[edofs])             # (ne, k)
+        # compiled (issue 11): the sort of all ne k² (row, column) keys took 23 ms of each of the
+        # three patterns an implicit mesh builds; per column only its ~25 rows are sorted
+        indptr, indices, scatter = _csc_pattern(le, self.n)
+        self.scatter = scatter
+        self.indices = indices.astype(np.int32)
+        self.indptr = indptr.astype(np.int32)
+        self.nnz = int(indptr[-1])
+        # column-major keys col·n + row, sorted (CSC order): what positions() searches
+        self.keys = np.repeat(np.arange(self.n, dtype=np.int64), np.diff(indptr)) * self.n + indices
 
     def positions(self, rows: np.ndarray, cols: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Positions in ``data`` of global entries (rows, cols); returns (kept mask, positions).
@@ -152,6 +147,82 @@ class FixedPattern:
         A = sp.csc_matrix((self.n, self.n))
         A.data, A.indices, A.indptr = data, self.indices, self.indptr
         return A
+
+
+@numba.njit(cache=True)
+def _csc_pattern(le, n):
+    """CSC structure (row indices sorted per column) of the matrix whose element e couples the
+    matrix indices ``le[e]`` (−1: eliminated), and the scatter map (ne, k, k) of each element
+    entry (row r, column s) to its position in ``data`` (−1 where eliminated).
+
+    Equal, entry for entry, to the unique sorted keys col·n + row of all element entries (the
+    construction it replaced; tests/test_assembly.py)."""
+    ne, k = le.shape
+    # elements of each column
+    count = np.zeros(n + 1, dtype=np.int64)
+    for e in range(ne):
+        for s in range(k):
+            c = le[e, s]
+            if c >= 0:
+                count[c + 1] += 1
+    start = np.cumsum(count)
+    fill = start[:-1].copy()
+    elems = np.empty(start[-1], dtype=np.int64)
+    for e in range(ne):
+        for s in range(k):
+            c = le[e, s]
+            if c >= 0:
+                elems[fill[c]] = e
+                fill[c] += 1
+    # the distinct rows of each column (a row is taken once: ``seen`` marks the column that took
+    # it last), insertion-sorted, written at k times the column's element offset
+    buf = np.empty(k * start[-1], dtype=np.int64)
+    nrows = np.zeros(n, dtype=np.int64)
+    seen = np.full(n, -1, dtype=np.int64)
+    for c in range(n):
+        base = k * start[c]
+        m = 0
+        for j in range(start[c], start[c + 1]):
+            e = elems[j]
+            for r in range(k):
+                row = le[e, r]
+                if row >= 0 and seen[row] != c:
+                    seen[row] = c
+                    i = base + m
+                    while i > base and buf[i - 1] > row:
+                        buf[i] = buf[i - 1]
+                        i -= 1
+                    buf[i] = row
+                    m += 1
+        nrows[c] = m
+    indptr = np.zeros(n + 1, dtype=np.int64)
+    for c in range(n):
+        indptr[c + 1] = indptr[c] + nrows[c]
+    indices = np.empty(indptr[n], dtype=np.int64)
+    for c in range(n):
+        base = k * start[c]
+        for i in range(nrows[c]):
+            indices[indptr[c] + i] = buf[base + i]
+    scatter = np.full((ne, k, k), -1, dtype=np.int64)
+    for e in range(ne):
+        for s in range(k):
+            c = le[e, s]
+            if c < 0:
+                continue
+            lo0, hi0 = indptr[c], indptr[c + 1]
+            for r in range(k):
+                row = le[e, r]
+                if row < 0:
+                    continue
+                lo, hi = lo0, hi0
+                while lo < hi:                     # binary search of row in the column
+                    mid = (lo + hi) // 2
+                    if indices[mid] < row:
+                        lo = mid + 1
+                    else:
+                        hi = mid
+                scatter[e, r, s] = lo
+    return indptr, indices, scatter
 
 
 @numba.njit(cache=True)

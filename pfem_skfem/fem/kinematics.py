@@ -22,7 +22,7 @@ import numba
 import numpy as np
 
 __all__ = [
-    "gradients_into", "element_gradients", "relative_deformation_gradient",
+    "gradients_into", "element_gradients", "relative_deformation_gradient", "compose",
     "internal_force_into", "internal_force", "scalar_load_into", "nodal_scalar_load",
     "lumped_mass", "conduction_into", "conduction_product",
 ]
@@ -54,6 +54,21 @@ def element_gradients(x, t):
         a, b, c = t[e, 0], t[e, 1], t[e, 2]
         areas[e] = gradients_into(x[a, 0], x[a, 1], x[b, 0], x[b, 1], x[c, 0], x[c, 1], grads[e])
     return grads, areas
+
+
+def compose(A: np.ndarray, B: np.ndarray) -> np.ndarray:
+    """A_e B_e for stacks of 2×2 matrices (nelem, 2, 2), e.g. f = F_{n+1} F_n⁻¹.
+
+    Written out per entry: the same sums in the same order as ``einsum("eij,ejk->eik")``, bit for
+    bit, at a tenth of its cost on 10k elements (0.18 against 1.9 ms; issue 11)."""
+    out = np.empty(np.broadcast_shapes(A.shape, B.shape))
+    a00, a01, a10, a11 = A[:, 0, 0], A[:, 0, 1], A[:, 1, 0], A[:, 1, 1]
+    b00, b01, b10, b11 = B[:, 0, 0], B[:, 0, 1], B[:, 1, 0], B[:, 1, 1]
+    out[:, 0, 0] = a00 * b00 + a01 * b10
+    out[:, 0, 1] = a00 * b01 + a01 * b11
+    out[:, 1, 0] = a10 * b00 + a11 * b10
+    out[:, 1, 1] = a10 * b01 + a11 * b11
+    return out
 
 
 @numba.njit(cache=True)

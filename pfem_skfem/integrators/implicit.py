@@ -202,7 +202,7 @@ class ImplicitIntegrator:
         detF = F[:, 0, 0] * F[:, 1, 1] - F[:, 0, 1] * F[:, 1, 0]
         if not np.all(detF > 0.0):
             raise NotConverged(f"inverted element(s) {np.flatnonzero(~(detF > 0))[:5].tolist()}", [])
-        f_rel = np.einsum("eij,ejk->eik", F, F_n_inv)
+        f_rel = kinematics.compose(F, F_n_inv)
         T_elem = s.T[t].mean(axis=1)
         # the start state's plastic rate starts the Δγ Newton (issue 11): fewer iterations, same root
         rm = return_mapping(f_rel, s.material, T_elem, h, prob.material, rate_dependent=prob.rate_dependent,
