@@ -114,7 +114,7 @@ def split_kernels(prob, s, dt, n):
     def element():
         kernels.explicit_kinematics_pass(s.x, x_new, prob.triangles, s.T, ms.eps_p, ms.J, rm.prm,
                                          st._grads, st._areas, rm.f4, rm.det, rm.J,
-                                         rm.theta, rm.eps0)
+                                         rm.theta, rm.eps0, np.empty((0, 3, 2)))
         rm.run(ms.be_bar, ms.eps_p, dt, SIGMA_NONE, st._no_p, st.dV0, be, eps, st._s_dev, sigma, rate,
                heat, st._vol_share, power)
         kernels.scatter_thirds(st._vol_share, prob.triangles, st._f_vol)

@@ -149,7 +149,7 @@ def _fast_element_pass(x_n, x_new, t, state, T_nodal, dt, material, dV0, rate_de
     ws = ReturnMappingWorkspace(ne, material, rate_dependent=rate_dependent)
     grads, areas = np.empty((ne, 3, 2)), np.empty(ne)
     assert explicit_kernels.explicit_kinematics_pass(x_n, x_new, t, T_nodal, state.eps_p, state.J, ws.prm, grads,
-               areas, ws.f4, ws.det, ws.J, ws.theta, ws.eps0) == (0, 0)
+               areas, ws.f4, ws.det, ws.J, ws.theta, ws.eps0, np.empty((0, 3, 2))) == (0, 0)
     out = {k: np.empty((ne, 4)) for k in ("be", "s", "sigma")}
     out.update({k: np.empty(ne) for k in ("eps", "rate", "heat", "share")})
     failed = ws.run(state.be_bar, state.eps_p, dt, SIGMA_NONE, np.zeros(ne), dV0, out["be"], out["eps"],
@@ -218,7 +218,7 @@ def test_fused_kinematics_pass_reports_inversion(distorted_step):
     ws = ReturnMappingWorkspace(t.shape[0], AISI_4340)
     areas = np.empty(t.shape[0])
     args = (state.eps_p, state.J, ws.prm, np.empty((t.shape[0], 3, 2)), areas, ws.f4, ws.det,
-            ws.J, ws.theta, ws.eps0)
+            ws.J, ws.theta, ws.eps0, np.empty((0, 3, 2)))
     flipped = x_new.copy()
     flipped[:, 1] *= -1.0                                     # every element clockwise
     assert explicit_kernels.explicit_kinematics_pass(x_n, flipped, t, T_nodal, *args) == (t.shape[0], 0)
@@ -336,3 +336,20 @@ def test_workspace_reused_over_steps_equals_fresh_workspace():
         np.testing.assert_allclose(reused._thpow, fresh._thpow, rtol=ulp4, atol=0)
         np.testing.assert_allclose(reused._hpow, fresh._hpow, rtol=ulp4, atol=0)
         np.testing.assert_allclose(reused.logJ, fresh.logJ, rtol=2 * ulp4, atol=np.finfo(float).eps)
+
+
+def test_kinematics_pass_with_the_last_steps_gradients_is_bit_identical(distorted_step):
+    """Issue 11: f from the gradients on x_n kept from the last step (element_gradients of x_n)
+    is the f the pass computes from x_n itself, to the bit (the same formula)."""
+    X, x_n, x_new, t, state, T_nodal = distorted_step
+    out = []
+    for grads_n in (np.empty((0, 3, 2)), kinematics.element_gradients(x_n, t)[0]):
+        ws = ReturnMappingWorkspace(t.shape[0], AISI_4340)
+        grads, areas = np.empty((t.shape[0], 3, 2)), np.empty(t.shape[0])
+        assert explicit_kernels.explicit_kinematics_pass(
+            x_n, x_new, t, T_nodal, state.eps_p, state.J, ws.prm, grads, areas, ws.f4, ws.det,
+            ws.J, ws.theta, ws.eps0, grads_n) == (0, 0)
+        out.append((ws.f4.copy(), ws.J.copy(), grads, areas))
+    for a, b in zip(*out):
+        assert np.array_equal(a, b)
+    assert not np.allclose(out[0][0], np.tile([1.0, 0.0, 0.0, 1.0], (t.shape[0], 1)))   # f ≠ 1

@@ -165,7 +165,11 @@ class ExplicitIntegrator:
         """Work arrays of the kernels path, once per mesh (the step allocates only its output state)."""
         ne, nn = problem.nelem, self.nnodes
         self._rm = ReturnMappingWorkspace(ne, problem.material, rate_dependent=problem.rate_dependent)
-        self._grads = np.empty((ne, 3, 2))
+        # gradients on x_{n+1} of the last two steps: this step's x_n is the last one's x_{n+1}
+        self._grads_bufs = (np.empty((ne, 3, 2)), np.empty((ne, 3, 2)))
+        self._grads = self._grads_bufs[0]
+        self._grads_of = None              # the positions array self._grads was computed on
+        self._no_grads = np.empty((0, 3, 2))
         self._areas = np.empty(ne)
         self._s_dev = np.empty((ne, 4))
         self._vol_share = np.empty(ne)
@@ -324,9 +328,13 @@ class ExplicitIntegrator:
         be, eps = np.empty((ne, 4)), np.empty(ne)
         sigma, rate, heat, power = np.empty((ne, 4)), np.empty(ne), np.empty(ne), np.empty(ne)
         ms, rm, mat = s.material, self._rm, p.material
+        # the gradients on x_n are the last step's on its x_{n+1} if this x_n is that very array
+        grads_n = self._grads if self._grads_of is x_n else self._no_grads
+        self._grads = self._grads_bufs[1] if self._grads is self._grads_bufs[0] else self._grads_bufs[0]
+        self._grads_of = None
         inverted, bad_T = kernels.explicit_kinematics_pass(
             x_n, x_new, t, s.T, ms.eps_p, ms.J, rm.prm, self._grads, self._areas, rm.f4,
-            rm.det, rm.J, rm.theta, rm.eps0)
+            rm.det, rm.J, rm.theta, rm.eps0, grads_n)
         if inverted:
             bad = np.flatnonzero(~(self._areas > 0.0))
             raise NumericalFailure(f"inverted element(s) {bad[:5].tolist()}", kind="inversion", step=s.step + 1, time=t_new,
@@ -386,6 +394,7 @@ class ExplicitIntegrator:
                                    time=new.t, last_good=s)
         self._f_int_prev, self._f_ext_prev = f_int, f_ext
         self.balance.add_work(dw_int, dw_ext, x_new - x_n, contact_force)
+        self._grads_of = x_new
         return new
 
     def _contact(self, s: State, x_new, v_half, h: float, t_new: float):

@@ -40,19 +40,24 @@ def explicit_predictor(x_n, v, a, h, dir_dofs, v_dir, x_out, v_half_out):
         xf[d] = xnf[d] + h * v_dir[k]
 
 
-@numba.njit(cache=True, error_model="numpy")
-def _kinematics_element(e, x_n, x_new, t, T_nodal, eps_n, J_n, prm, grads, areas, f4, det,
-                        J_out, theta, eps0):
+@numba.njit(cache=True, error_model="numpy", inline="always")
+def _gradients_n(e, x_n, t):
+    """The six shape-function gradients of element e on x_n (the formula of ``gradients_into``)."""
     a, b, c = t[e, 0], t[e, 1], t[e, 2]
-    # gradients on x_{n+1} (kept for the force and heat passes) and on x_n (only for f)
+    x0, y0, x1, y1, x2, y2 = x_n[a, 0], x_n[a, 1], x_n[b, 0], x_n[b, 1], x_n[c, 0], x_n[c, 1]
+    inv = 1.0 / ((x1 - x0) * (y2 - y0) - (x2 - x0) * (y1 - y0))
+    return ((y1 - y2) * inv, (x2 - x1) * inv, (y2 - y0) * inv, (x0 - x2) * inv,
+            (y0 - y1) * inv, (x1 - x0) * inv)
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _kinematics_element(e, g00, g01, g10, g11, g20, g21, x_new, t, T_nodal, eps_n, J_n, prm, grads,
+                        areas, f4, det, J_out, theta, eps0):
+    a, b, c = t[e, 0], t[e, 1], t[e, 2]
+    # gradients on x_{n+1} (kept for the force and heat passes); g are those on x_n (for f)
     area = gradients_into(x_new[a, 0], x_new[a, 1], x_new[b, 0], x_new[b, 1], x_new[c, 0],
                           x_new[c, 1], grads[e])
     areas[e] = area
-    x0, y0, x1, y1, x2, y2 = x_n[a, 0], x_n[a, 1], x_n[b, 0], x_n[b, 1], x_n[c, 0], x_n[c, 1]
-    inv = 1.0 / ((x1 - x0) * (y2 - y0) - (x2 - x0) * (y1 - y0))
-    g00, g01 = (y1 - y2) * inv, (x2 - x1) * inv
-    g10, g11 = (y2 - y0) * inv, (x0 - x2) * inv
-    g20, g21 = (y0 - y1) * inv, (x1 - x0) * inv
     # f_ij = Σ_a x_{n+1, a i} ∂N_a/∂x_{n, j} (relative_deformation_gradient)
     f11 = x_new[a, 0] * g00 + x_new[b, 0] * g10 + x_new[c, 0] * g20
     f12 = x_new[a, 0] * g01 + x_new[b, 0] * g11 + x_new[c, 0] * g21
@@ -76,17 +81,26 @@ def _kinematics_element(e, x_n, x_new, t, T_nodal, eps_n, J_n, prm, grads, areas
 
 @numba.njit(cache=True)
 def explicit_kinematics_pass(x_n, x_new, t, T_nodal, eps_n, J_n, prm, grads, areas, f4,
-                             det, J_out, theta, eps0):
+                             det, J_out, theta, eps0, grads_n):
     """Element pass of the explicit step before the return mapping: gradients and signed areas on
     x_{n+1}, f = ∂x_{n+1}/∂x_n as [f11, f12, f21, f22], det f, J_{n+1} = det f J_n, the clamped
     homologous centroid temperature θ* and max(ēᵖ_n, 0) (the inputs of
     :class:`pfem_skfem.material.ReturnMappingWorkspace`, whose packed parameters ``prm`` it takes).
+    ``grads_n`` (nelem, 3, 2): the gradients on x_n if the caller kept them from the last step
+    (issue 11: one inverse per element instead of two), or an empty (0, 3, 2) array.
     Returns (inverted elements, elements with a non-finite or non-positive temperature)."""
     inverted = 0
     bad_T = 0
+    given = grads_n.shape[0] > 0
     for e in range(t.shape[0]):
-        st = _kinematics_element(e, x_n, x_new, t, T_nodal, eps_n, J_n, prm, grads, areas, f4,
-                                 det, J_out, theta, eps0)
+        if given:
+            g00, g01 = grads_n[e, 0, 0], grads_n[e, 0, 1]
+            g10, g11 = grads_n[e, 1, 0], grads_n[e, 1, 1]
+            g20, g21 = grads_n[e, 2, 0], grads_n[e, 2, 1]
+        else:
+            g00, g01, g10, g11, g20, g21 = _gradients_n(e, x_n, t)
+        st = _kinematics_element(e, g00, g01, g10, g11, g20, g21, x_new, t, T_nodal, eps_n, J_n,
+                                 prm, grads, areas, f4, det, J_out, theta, eps0)
         inverted += st == 1
         bad_T += st == 2
     return inverted, bad_T
