@@ -27,7 +27,12 @@ def test_the_run_model_from_a_calibration():
     assert p.dt_s == pytest.approx(dt, rel=1e-12)
     assert p.steps == math.ceil(T / (V * dt))
     assert p.particles_mean == pytest.approx(400 + grow * (B_GROWTH + T / 2))
-    assert p.cpu_s == pytest.approx(p.steps * 1e-3 * p.particles_mean / 400)
+    assert p.cpu_s == pytest.approx(p.steps * 1e-3 * p.particles_mean / 400)   # no remesh cost given
+    # a remesh costs per remesh (travel / every_mm of them), scaled with N as a step
+    with_remesh = predict(scene, Calibration("explicit", 300, 400, 1e-3, 1.0, 0.5, 0.02, 2))
+    remeshes = math.ceil(T / sc["remesh"]["every_mm"] * (1 - 1e-12))
+    assert with_remesh.remeshes == remeshes
+    assert with_remesh.cpu_s == pytest.approx(p.cpu_s + remeshes * 0.02 * p.particles_mean / 400)
     # the calibration's own step caps the refined one; mass scaling f lengthens it by sqrt(f)
     assert predict(scene, Calibration("explicit", 300, 400, 1e-3, 0.5 * dt, 0.5)).dt_s == 0.5 * dt
     sc["explicit"]["mass_scaling"] = 100.0
@@ -43,6 +48,7 @@ def test_plan_command_calibrates_both_schemes_and_recommends_one(capsys):
     for scheme in ("explicit", "implicit"):
         cal, pred = out["schemes"][scheme]["calibration"], out["schemes"][scheme]["prediction"]
         assert cal["steps"] > 0 and cal["cpu_s_per_step"] > 0 and pred["cpu_s"] > 0
+        assert cal["remeshes"] >= 1 and cal["cpu_s_per_remesh"] > 0 and 0 < pred["cpu_s_remeshing"] < pred["cpu_s"]
     e, i = (out["schemes"][s]["prediction"]["cpu_s"] for s in ("explicit", "implicit"))
     ratio = max(e, i) / min(e, i)
     assert out["recommended"] == ("either" if ratio <= 1.25 else ("explicit" if e < i else "implicit"))

@@ -18,6 +18,13 @@ time of the whole run (issue 15 item 4). The model and where its constants come 
   pass is linear in the mesh); implicit c₀ (N/N₀)^P_I, P_I = 1.15 (the sparse factorization grows
   faster than the mesh; the paper-mesh 10 m/s implicit run, 295 ms per step at a mean of ~3,600
   particles against 53 ms at 810).
+* **Remeshing** is a cost per remesh, not per step: every ``remesh.every_mm`` of travel, whatever
+  the step. The calibration times its remeshes apart (and forces one at its end, so there is
+  always one to time) and the run pays travel / every_mm of them, each scaled with N like a step.
+  Folded into the step cost, as it was first, the remeshes of a calibration segment (on the
+  initial mesh a remesh interval is a few hundred explicit steps, against thousands in the
+  refined cut) were multiplied by every step of the run: 1.5-2.5x too much explicit CPU time on
+  the paper's Table 5 runs (``validation/results/plan_check.md``).
 
 The constants were fitted on the runs named above, so a check of the model must use others:
 ``validation/plan_check.py`` compares the prediction with the measured CPU time of every finished
@@ -56,9 +63,11 @@ class Calibration:
     scheme: str
     steps: int
     particles: int          #: particles of the segment's mesh
-    cpu_s_per_step: float   #: CPU time per step (s)
+    cpu_s_per_step: float   #: CPU time per step, remeshing excluded (s)
     dt_s: float             #: mean time step of the segment (s)
     cpu_s: float            #: CPU time of the whole segment, the warm-up step included (s)
+    cpu_s_per_remesh: float = 0.0  #: CPU time of one remesh with its mesh objects (s)
+    remeshes: int = 0       #: remeshes timed (those of the segment and one at its end)
 
 
 @dataclass(frozen=True)
@@ -72,6 +81,8 @@ class Prediction:
     particles_end: float
     cpu_s_per_step: float   #: at the mean particle count
     cpu_s: float            #: the whole run, one single-threaded process
+    remeshes: int = 0       #: remeshes of the run (travel / every_mm)
+    cpu_s_remeshing: float = 0.0   #: their share of cpu_s
 
 
 def calibrate(scene: Scene, scheme: str, steps: int | None = None) -> Calibration:
@@ -86,12 +97,23 @@ def calibrate(scene: Scene, scheme: str, steps: int | None = None) -> Calibratio
     with tempfile.TemporaryDirectory(prefix="pfem-plan-") as tmp:
         run = CuttingRun(scene, f"{tmp}/run", scheme=scheme, progress=False)
         run._step()
+        remesh = run._remesh
+        timed = [0.0, 0]
+
+        def timed_remesh():
+            c0 = time.process_time()
+            remesh()
+            timed[0] += time.process_time() - c0
+            timed[1] += 1
+        run._remesh = timed_remesh
         t0, cpu0 = run.state.t, time.process_time()
         for _ in range(n):
             run._step()
-        cpu = time.process_time() - cpu0
+        cpu = time.process_time() - cpu0 - timed[0]
         particles, dt = run.state.x.shape[0], (run.state.t - t0) / n
-    return Calibration(scheme, n, particles, cpu / n, dt, time.process_time() - cpu_all)
+        run._remesh()                      # one more, so that a remesh is always timed
+    return Calibration(scheme, n, particles, cpu / n, dt, time.process_time() - cpu_all,
+                       timed[0] / timed[1], timed[1])
 
 
 def predict(scene: Scene, cal: Calibration) -> Prediction:
@@ -111,8 +133,12 @@ def predict(scene: Scene, cal: Calibration) -> Prediction:
     n_mean = cal.particles + grow * (B_GROWTH + 0.5 * T)
     n_end = cal.particles + grow * (B_GROWTH + T)
     power = 1.0 if cal.scheme == "explicit" else P_IMPLICIT
-    per_step = cal.cpu_s_per_step * (n_mean / cal.particles) ** power
-    return Prediction(cal.scheme, int(steps), dt, n_mean, n_end, per_step, steps * per_step)
+    scale = (n_mean / cal.particles) ** power
+    per_step = cal.cpu_s_per_step * scale
+    remeshes = math.ceil(T / sc["remesh"]["every_mm"] * (1 - 1e-12))
+    remeshing = remeshes * cal.cpu_s_per_remesh * scale
+    return Prediction(cal.scheme, int(steps), dt, n_mean, n_end, per_step, steps * per_step + remeshing,
+                      remeshes, remeshing)
 
 
 def plan(scene: Scene, *, schemes=("explicit", "implicit"), tolerance: float = 2.0,
@@ -168,10 +194,11 @@ def describe(result: dict) -> str:
             continue
         c, p = v["calibration"], v["prediction"]
         lines.append(f"  {scheme:9s} calibration {c['steps']} steps on {c['particles']} particles: "
-                     f"{1e3 * c['cpu_s_per_step']:.3g} ms/step ({c['cpu_s']:.1f} s)")
+                     f"{1e3 * c['cpu_s_per_step']:.3g} ms/step, {1e3 * c['cpu_s_per_remesh']:.3g} ms/remesh "
+                     f"({c['cpu_s']:.1f} s)")
         lines.append(f"  {'':9s} predicted {p['steps']} steps of {p['dt_s']:.3g} s, {p['particles_mean']:.0f} "
                      f"particles on average ({p['particles_end']:.0f} at the end), {1e3 * p['cpu_s_per_step']:.3g} "
-                     f"ms/step: {_duration(p['cpu_s'])} of CPU")
+                     f"ms/step and {p['remeshes']} remeshes: {_duration(p['cpu_s'])} of CPU")
     lines.append(f"recommended: {result['recommended']} ({result['why']})")
     s = result["settings"]
     lines.append("settings: " + (s if isinstance(s, str) else
