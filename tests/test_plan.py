@@ -54,3 +54,27 @@ def test_plan_command_calibrates_both_schemes_and_recommends_one(capsys):
     assert out["recommended"] == ("either" if ratio <= 1.25 else ("explicit" if e < i else "implicit"))
     assert main(["plan", str(demo_scene_path()), "--tolerance", "0"]) == 2
     assert "--tolerance = 0 must be > 0" in capsys.readouterr().err
+
+
+def test_plan_unseen_quick_predicts_its_own_runs(tmp_path):
+    """validation/plan_unseen.py --quick: two unseen scenes planned and run in one process. The
+    implicit step count is the scene's (steps_per_mm × travel) exactly, every run completes, and
+    the CPU predictions stay within a factor 2 (the 25 % bound is the full check's, on 0.3 mm:
+    over 0.05 mm the start of the cut weighs more than the model assumes)."""
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).parent))
+    import validation_scripts
+
+    pu = validation_scripts.load("plan_unseen")
+    rows = pu.measure(pu.QUICK, 0.05, tmp_path, tmp_path / "rows.csv")
+    assert {(r["scene"], r["scheme"]) for r in rows} == {(s, k) for s in pu.QUICK for k in ("explicit", "implicit")}
+    for r in rows:
+        assert r["status"] == "completed"
+        if r["scheme"] == "implicit":
+            assert int(r["steps"]) == int(r["steps_predicted"])
+        assert 0.5 < float(r["cpu_s_predicted"]) / float(r["cpu_s"]) < 2.0
+    # the page counts what it shows: a row 30 % off is outside the bound, one 10 % off inside
+    fake = [dict(rows[0], error=0.3), dict(rows[1], error=-0.1)]
+    assert "1 of 2 predictions within 25 %" in pu.page(fake)
