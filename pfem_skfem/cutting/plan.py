@@ -21,6 +21,9 @@ time of the whole run (issue 15 item 4). The model and where its constants come 
 * **Remeshing** is a cost per remesh, not per step: every ``remesh.every_mm`` of travel, whatever
   the step. The calibration times its remeshes apart (and forces one at its end, so there is
   always one to time) and the run pays travel / every_mm of them, each scaled with N like a step.
+  The step and the remesh costs are medians (of three chunks of the segment, of the timed
+  remeshes), after an untimed warm-up step and remesh: a kernel compiled inside the segment (on
+  a fresh install, the first remesh takes seconds) would otherwise be paid by every step.
   Folded into the step cost, as it was first, the remeshes of a calibration segment (on the
   initial mesh a remesh interval is a few hundred explicit steps, against thousands in the
   refined cut) were multiplied by every step of the run: 1.5-2.5x too much explicit CPU time on
@@ -63,10 +66,10 @@ class Calibration:
     scheme: str
     steps: int
     particles: int          #: particles of the segment's mesh
-    cpu_s_per_step: float   #: CPU time per step, remeshing excluded (s)
+    cpu_s_per_step: float   #: CPU time per step, remeshing excluded: median of three chunks (s)
     dt_s: float             #: mean time step of the segment (s)
     cpu_s: float            #: CPU time of the whole segment, the warm-up step included (s)
-    cpu_s_per_remesh: float = 0.0  #: CPU time of one remesh with its mesh objects (s)
+    cpu_s_per_remesh: float = 0.0  #: CPU time of one remesh with its mesh objects: median (s)
     remeshes: int = 0       #: remeshes timed (those of the segment and one at its end)
 
 
@@ -96,24 +99,34 @@ def calibrate(scene: Scene, scheme: str, steps: int | None = None) -> Calibratio
     cpu_all = time.process_time()
     with tempfile.TemporaryDirectory(prefix="pfem-plan-") as tmp:
         run = CuttingRun(scene, f"{tmp}/run", scheme=scheme, progress=False)
+        # warm-up, untimed: a step and a remesh compile (or load from numba's cache) the kernels
+        # of both; on a fresh install the first remesh alone takes seconds
         run._step()
+        run._remesh()
         remesh = run._remesh
-        timed = [0.0, 0]
+        remesh_cpu = []
 
         def timed_remesh():
             c0 = time.process_time()
             remesh()
-            timed[0] += time.process_time() - c0
-            timed[1] += 1
+            remesh_cpu.append(time.process_time() - c0)
         run._remesh = timed_remesh
-        t0, cpu0 = run.state.t, time.process_time()
-        for _ in range(n):
-            run._step()
-        cpu = time.process_time() - cpu0 - timed[0]
+        # the step cost is the median over chunks of the segment (a kernel first called later,
+        # e.g. at the first tool contact, compiles inside one chunk only)
+        chunks = min(n, 3)
+        t0, chunk_cost, done = run.state.t, [], 0
+        for k in range(chunks):
+            m = (n * (k + 1)) // chunks - done
+            c0, r0 = time.process_time(), sum(remesh_cpu)
+            for _ in range(m):
+                run._step()
+            chunk_cost.append((time.process_time() - c0 - (sum(remesh_cpu) - r0)) / m)
+            done += m
         particles, dt = run.state.x.shape[0], (run.state.t - t0) / n
         run._remesh()                      # one more, so that a remesh is always timed
-    return Calibration(scheme, n, particles, cpu / n, dt, time.process_time() - cpu_all,
-                       timed[0] / timed[1], timed[1])
+    return Calibration(scheme, n, particles, float(sorted(chunk_cost)[len(chunk_cost) // 2]), dt,
+                       time.process_time() - cpu_all, float(sorted(remesh_cpu)[len(remesh_cpu) // 2]),
+                       len(remesh_cpu))
 
 
 def predict(scene: Scene, cal: Calibration) -> Prediction:
