@@ -117,8 +117,11 @@ def page(res: list[dict], prs: list[dict]) -> str:
     dec = [p for p in prs if p["decisive"]]
     P += ["", f"Where the measured schemes differ by more than 25 %: {sum(p['right'] for p in dec)} of {len(dec)} "
           "recommendations right.", "",
-          "Still to do (issue 15 item 4): the check on scenes unlike the ones fitted (another material, another "
-          "rake angle, other speeds), which needs their measured runs."]
+          "These runs were measured at older revisions (each row's `revision` in its study table; the "
+          "implicit step, for one, got 1.9x cheaper since most of them) and under other loads, so this page "
+          "bounds the model only loosely. The check on scenes the model was not built on, calibrated and run "
+          "one after the other at one revision, is `validation/results/plan_unseen.md` "
+          "(`python validation/plan_unseen.py`)."]
     return "\n".join(P) + "\n"
 
 
