@@ -62,6 +62,7 @@ def straight(tmp_path_factory):
 def _summary(folder):
     s = json.loads((Path(folder) / "summary.json").read_text())
     s.pop("wall_time_s")
+    s.pop("cpu_time_s")
     s.pop("provenance")       # the date and command of each segment
     return s
 
@@ -143,7 +144,11 @@ def test_killed_run_resumes_from_its_last_checkpoint_to_the_uninterrupted_run(tm
     assert json.loads((killed / "summary.json").read_text())["status"] == "running"
     meta = json.loads(str(np.load(killed / "checkpoint.npz")["meta"]))
     assert 0 < meta["step"] < run.at   # a regular checkpoint, before the kill
+    # the CPU time of the killed segment up to its checkpoint is kept, and the resumed run adds to it
+    cpu_before = meta["counters"]["cpu_s"]
+    assert cpu_before > 0.0
     resume_run(killed, progress=False)
+    assert json.loads((killed / "summary.json").read_text())["cpu_time_s"] > cpu_before
     assert_same_run(killed, straight[scheme])
     assert_same_run(tmp_path / "cut", straight[scheme])   # and the run itself is reproducible
 

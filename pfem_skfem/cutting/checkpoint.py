@@ -91,6 +91,8 @@ class Counters:
     max_penetration: float = 0.0
     particles_start: int = 0
     wall: dict = field(default_factory=lambda: {"solve": 0.0, "contact": 0.0, "remesh": 0.0, "output": 0.0})
+    #: CPU time of the run's process (s), over every segment of a resumed run up to its checkpoint
+    cpu_s: float = 0.0
     force_acc: list = field(default_factory=lambda: [0.0, 0.0, 0.0])  # ∫F_c dt, ∫F_f dt, ∫dt
     frames: int = 0
     #: nodes above the melt temperature: the largest count seen, and the travels (mm) at which

@@ -149,6 +149,7 @@ def summary(run, status: str) -> dict:
         "tool_overlap_removed_mm2": c.tool_overlap_removed_mm2,
         "max_penetration_mm": c.max_penetration,
         "wall_time_s": dict(c.wall),
+        "cpu_time_s": c.cpu_s,
         "max_von_mises_MPa": c.max_von_mises,
         "max_temperature_K": c.max_temperature,
         "max_strain_rate_1_s": c.max_strain_rate,

@@ -153,7 +153,7 @@ class CuttingRun:
         from tqdm import tqdm
 
         status = "completed"
-        self._wall_mark = time.perf_counter()
+        self._wall_mark, self._cpu_mark = time.perf_counter(), time.process_time()
         # a terminal gets a live bar; a log file (no tty) a line every 30 s, not every 0.1 s
         bar = tqdm(total=self.travel_total, initial=self.travel, unit="mm", disable=not self.progress,
                    mininterval=0.2 if sys.stderr.isatty() else 30.0,
@@ -415,11 +415,13 @@ class CuttingRun:
             log.error("could not write the last good state: %s: %s", type(err).__name__, err)
 
     def _account_total(self):
-        """Add the wall time since the last call to ``wall["total"]`` (checkpoints carry it, so a
-        resumed run's total covers all its segments)."""
-        now = time.perf_counter()
+        """Add the wall time since the last call to ``wall["total"]`` and the process CPU time to
+        ``cpu_s`` (checkpoints carry both, so a resumed run's totals cover all its segments, even
+        one whose process was killed: up to its last checkpoint)."""
+        now, cpu = time.perf_counter(), time.process_time()
         self.c.wall["total"] = self.c.wall.get("total", 0.0) + now - getattr(self, "_wall_mark", now)
-        self._wall_mark = now
+        self.c.cpu_s += cpu - getattr(self, "_cpu_mark", cpu)
+        self._wall_mark, self._cpu_mark = now, cpu
 
     def _here(self) -> dict:
         """The run's resumable state now (not copied): what a checkpoint holds."""
@@ -445,7 +447,7 @@ class CuttingRun:
         self._account_total()
         p = self._here() if point is None else point
         counters = copy.copy(p["counters"])
-        counters.wall = dict(self.c.wall)
+        counters.wall, counters.cpu_s = dict(self.c.wall), self.c.cpu_s
         checkpoint.write_checkpoint(self.out / "checkpoint.npz", p["state"], p["x0"], p["triangles"],
                                     p["segments"], counters, self.scheme, filter_state=p["filter_state"],
                                     cadence_min_quality=p["cadence_min_quality"], predictor=p["predictor"])

@@ -78,7 +78,7 @@ def _row(case_dir: Path) -> dict:
         "newton_per_step": s.get("newton_iterations_per_step"),
         "thermal_per_step": s.get("thermal_iterations_per_step"),
         "wall_s": wall.get("total"), "solve_s": wall.get("solve"), "contact_s": wall.get("contact"),
-        "remesh_s": wall.get("remesh"), "output_s": wall.get("output"), "cpu_s": meta.get("cpu_s"),
+        "remesh_s": wall.get("remesh"), "output_s": wall.get("output"), "cpu_s": s.get("cpu_time_s") or meta.get("cpu_s"),
         "particles_start": s.get("particles_start"), "particles_end": s.get("particles_end"),
         "Fc_N_per_mm": steady.get("Fc_N_per_mm"), "Ff_N_per_mm": steady.get("Ff_N_per_mm"),
         "max_temperature_K": s.get("max_temperature_K"), "max_von_mises_MPa": s.get("max_von_mises_MPa"),
