@@ -55,7 +55,7 @@ K_DT = 0.69
 A_GROWTH = 0.60
 B_GROWTH = 0.25     # mm
 P_IMPLICIT = 1.15
-#: steps of a calibration segment after one step that compiles and starts the contact
+#: steps of a calibration segment (after the warm-up step and remesh)
 CALIBRATION_STEPS = {"explicit": 300, "implicit": 8}
 
 
@@ -90,7 +90,8 @@ class Prediction:
 
 def calibrate(scene: Scene, scheme: str, steps: int | None = None) -> Calibration:
     """Run ``steps`` steps (default :data:`CALIBRATION_STEPS`) of ``scene`` with ``scheme`` in a
-    temporary folder, after one warm-up step, and measure them (process CPU time)."""
+    temporary folder, after a warm-up step and remesh, and measure them and the remeshes apart
+    (process CPU time; module docstring)."""
     from .run import CuttingRun
 
     n = CALIBRATION_STEPS[scheme] if steps is None else int(steps)

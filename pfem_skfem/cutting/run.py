@@ -372,13 +372,18 @@ class CuttingRun:
         self._seed_predictor()
         c.wall["remesh"] += time.perf_counter() - tic
 
-    def _seed_predictor(self):
-        """Hand the carried increment (:attr:`_predictor`, if it ends at the present state) to the
-        implicit integrator of the present mesh."""
+    def _carried_predictor(self) -> dict | None:
+        """The increment carried over the last remesh (:attr:`_predictor`) if it ends at the
+        present state (it belongs to the state right after that remesh), else None."""
         pr = self._predictor
         if pr is None or pr["t"] != self.state.t or pr["step"] != self.state.step:
-            return
-        if hasattr(self.integrator, "seed_increment"):
+            return None
+        return pr
+
+    def _seed_predictor(self):
+        """Hand the carried increment to the implicit integrator of the present mesh."""
+        pr = self._carried_predictor()
+        if pr is not None and hasattr(self.integrator, "seed_increment"):
             self.integrator.seed_increment(self.state, pr["h"], pr["du"], pr["dp"])
 
     # ------------------------------------------------------------------ output
@@ -425,13 +430,10 @@ class CuttingRun:
 
     def _here(self) -> dict:
         """The run's resumable state now (not copied): what a checkpoint holds."""
-        pr = self._predictor
-        if pr is not None and (pr["t"] != self.state.t or pr["step"] != self.state.step):
-            pr = None                  # a carried increment belongs to the state right after a remesh
         return {"state": self.state, "x0": self.x0, "triangles": self.triangles,
                 "segments": self.segments, "counters": self.c,
                 "filter_state": self.forces.filter_state, "cadence_min_quality": self.cadence.min_quality,
-                "predictor": pr}
+                "predictor": self._carried_predictor()}
 
     def _snapshot(self):
         """Remember the present as the last resume point (deep copies: later steps may reuse the

@@ -183,10 +183,6 @@ def _anchored_power(x, seen, anchor, exponent, out):
             anchor[1, i] = v
 
 
-#: log(1 + r) = Σ_{k≤6} (−1)^(k+1) rᵏ/k for |r| < 2⁻¹⁰: the first omitted term is below 2⁻⁷⁰/7
-_LOG1P_SERIES_RADIUS = 2.0 ** -10
-
-
 @numba.njit(cache=True, error_model="numpy")
 def _anchored_log(J, anchor, out):
     """out = ln J (J > 0) as ln J_a + log1p((J − J_a)/J_a), the series summed to r⁶, within
@@ -197,7 +193,8 @@ def _anchored_log(J, anchor, out):
     for i in range(J.shape[0]):
         Ji = J[i]
         Ja = anchor[0, i]
-        if Ja > 0.0 and abs(Ji - Ja) < _LOG1P_SERIES_RADIUS * Ja:
+        if Ja > 0.0 and abs(Ji - Ja) < rr.DET_SERIES_RADIUS * Ja:
+            # log(1 + r) = Σ_{k≤6} (−1)^(k+1) rᵏ/k: the first omitted term is below 2⁻⁷⁰/7
             r = (Ji - Ja) / Ja
             out[i] = anchor[1, i] + r * (1.0 + r * (-0.5 + r * (1.0 / 3.0 + r * (-0.25 + r * (0.2 + r * (-1.0 / 6.0))))))
         else:
