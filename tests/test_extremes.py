@@ -44,7 +44,7 @@ def test_cfl_above_one_is_refused_by_name(quick):
 
 
 def test_slow_explicit_run_is_refused_as_too_long(quick):
-    r = quick[0]["speed_0.5_exp"]
+    r = quick[0]["speed_0.05_exp"]
     assert r["outcome"] == "TooLong"
     assert "--max-hours" in r["cause"] and "--scheme implicit" in r["cause"]
 

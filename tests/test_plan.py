@@ -11,7 +11,7 @@ import pytest
 
 from pfem_skfem.cutting import load_scene
 from pfem_skfem.cutting.cli import main
-from pfem_skfem.cutting.plan import (A_GROWTH, B_GROWTH, K_DT, P_IMPLICIT, Calibration, predict)
+from pfem_skfem.cutting.run_model import (A_GROWTH, B_GROWTH, K_DT, P_IMPLICIT, Calibration, predict)
 from pfem_skfem.cutting.scene import demo_scene_path
 
 

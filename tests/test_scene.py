@@ -194,12 +194,13 @@ def test_ploughing_tool_is_warned():
 
 # ------------------------------------------------------------------ estimate in `check`
 def test_check_prints_the_estimate(capsys, tmp_path):
-    """`check` prints steps and wall time from the documented model: implicit steps =
-    travel · steps_per_mm, explicit steps = travel / (V · stable step of the initial mesh), wall =
-    steps · particles · cost per particle-step."""
+    """`check` prints the run model of `plan` at nominal costs: implicit steps = travel ·
+    steps_per_mm; explicit steps = travel / (V dt) with dt the stable step of the refined cut,
+    K_DT cfl h_min / c, capped by that of the initial mesh; wall = the model's CPU time for a
+    calibration of N₀ particles at the nominal cost per particle-step and per particle-remesh."""
     import math
     import re
-    from pfem_skfem.cutting import preflight
+    from pfem_skfem.cutting import preflight, run_model
     from pfem_skfem.cutting.setup import initial_cloud
     from pfem_skfem.fem import Problem
     from pfem_skfem.integrators import stable_time_step
@@ -212,31 +213,38 @@ def test_check_prints_the_estimate(capsys, tmp_path):
     out = capsys.readouterr().out
     n = preflight.particle_count(demo)
     steps = round(0.1 * 2500)
-    assert f"estimate (implicit): {n} particles, {steps} steps of 4e-08 s" in out
-    wall = steps * n * preflight.IMPLICIT_S_PER_PARTICLE_STEP
-    assert f"wall time about {wall:.0f} s" in out
+    assert f"estimate (implicit): {n} particles (" in out and f"{steps} steps of 4e-08 s" in out
+    cal = run_model.Calibration("implicit", 0, n, 37e-6 * n, 4e-8, 0.0, 0.034e-3 * n, 0)
+    assert run_model.nominal_calibration("implicit", n, 4e-8) == cal
+    assert f"wall time about {run_model.predict(demo, cal).cpu_s:.0f} s" in out
 
     assert main(["check", str(demo_scene_path()), "--scheme", "explicit"]) == 0
     out = capsys.readouterr().out
     state, tri, _ = initial_cloud(demo)
-    dt = stable_time_step(Problem(tri, demo.material()), state.x, cfl=0.8, rule="min").used
+    mat = demo.material()
+    dt0 = stable_time_step(Problem(tri, mat), state.x, cfl=0.8, rule="min").used
+    dt = min(dt0, 0.69 * 0.8 * demo["mesh"]["h_min_mm"] / math.sqrt(mat.E / mat.density))
+    assert dt < 0.5 * dt0     # the refined cut's step, not the initial mesh's (2.76e-9 s)
     steps = math.ceil(0.1 / (1e4 * dt) * (1 - 1e-12))
-    m = re.search(r"estimate \(explicit\): (\d+) particles, (\d+) steps of (\S+) s", out)
-    assert (int(m[1]), int(m[2])) == (n_cloud, steps) and float(m[3]) == pytest.approx(dt, rel=1e-2)
-    assert 1000 < steps < 10000   # 2.8e-9 s on the demo's initial 0.04 mm spacing
+    m = re.search(r"estimate \(explicit\): (\d+) particles \((\d+) at the end\), (\d+) steps of (\S+) s", out)
+    assert (int(m[1]), int(m[3])) == (n_cloud, steps) and float(m[4]) == pytest.approx(dt, rel=1e-2)
+    assert int(m[2]) == round(n_cloud + 0.60 * 0.1 / demo["mesh"]["h_min_mm"] ** 2 * (0.25 + 0.1))
 
 
 def test_run_refuses_a_hopeless_explicit_run_unless_forced(monkeypatch, tmp_path, capsys):
-    """Explicit at 0.001 m/s over 0.1 mm is ~1e5 h: refused with the implicit estimate; --force
-    lets it start (run_scene replaced: nothing runs)."""
-    from pfem_skfem.cutting import launch
+    """Explicit at 1e-4 m/s over 0.1 mm is ~60 h (9e8 steps of 1.1e-9 s at ~0.2 ms each): refused
+    with the implicit estimate; --force lets it start (run_scene replaced: nothing runs)."""
+    from pfem_skfem.cutting import launch, preflight
     path = tmp_path / "slow.toml"
-    path.write_text(demo_scene_path().read_text().replace("speed_m_s = 10 ", "speed_m_s = 0.001 "))
+    path.write_text(demo_scene_path().read_text().replace("speed_m_s = 10 ", "speed_m_s = 0.0001 "))
+    slow = load_scene(path)
+    exp, imp = preflight.estimate(slow, "explicit"), preflight.estimate(slow, "implicit")
+    assert 24 * 3600 < exp.wall_s < 1000 * 3600 and imp.wall_s < 60
     assert main(["run", str(path), "--scheme", "explicit", "--out", str(tmp_path / "o")]) == 2
     err = capsys.readouterr().err
-    assert "above --max-hours 24: use --scheme implicit (about 44 s)" in err
+    assert f"above --max-hours 24: use --scheme implicit (about {imp.wall_s:.0f} s)" in err
     assert main(["check", str(path), "--scheme", "explicit"]) == 0
     out = capsys.readouterr().out
-    assert "refuses an explicit run above --max-hours" in out and "steps of 2.76e-09 s" in out
+    assert "refuses an explicit run above --max-hours" in out and f"steps of {exp.dt_s:.3g} s" in out
     monkeypatch.setattr(launch, "run_scene", lambda *a, **k: {"status": "completed"})
     assert main(["run", str(path), "--scheme", "explicit", "--force", "--out", str(tmp_path / "o")]) == 0

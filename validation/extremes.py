@@ -16,7 +16,7 @@ Every case runs in its own process (``--worker``) under a timeout, and ends in o
   its tolerance;
 * ``SceneError`` — refused before the start; the message names the key;
 * ``TooLong`` — an explicit run refused by :func:`~pfem_skfem.cutting.preflight.preflight` (its
-  estimated wall time is above ``--max-hours``: the matrix uses ``BUDGET_S``, 2 h for the
+  estimated wall time is above ``--max-hours``: the matrix uses ``BUDGET_S``, 0.5 h for the
   paper-size cases);
 * ``failed:<kind>`` — a :class:`~pfem_skfem.integrators.NumericalFailure` of that kind stopped the
   run, with the step and travel in the message and ``FAILED.txt``, ``failure.vtu``,
@@ -93,19 +93,19 @@ def cases() -> list[Case]:
     """The matrix, cheapest axis first within each group."""
     c: list[Case] = []
     c += _both("baseline", "baseline", "10 m/s", {})
-    # cutting speed (m/s): explicit steps grow as 1/V; the slow ones meet the preflight refusal
-    for v in (0.5, 1.0, 30.0, 100.0, 300.0):
+    # cutting speed (m/s): explicit steps grow as 1/V; the slowest meets the preflight refusal
+    for v in (0.05, 0.5, 1.0, 30.0, 100.0, 300.0):
         c += _both(f"speed_{v:g}", "speed_m_s", v, {"cut": {"speed_m_s": v}})
     c.append(Case("speed_300.5_imp", "speed_m_s", 300.5, "implicit", {"cut": {"speed_m_s": 300.5}}))
     # the explicit scheme at 1 m/s on a travel it can afford (7,000 steps for 0.01 mm)
     c.append(Case("speed_1_short_exp", "speed_m_s", 1.0, "explicit", {"cut": {"speed_m_s": 1.0}},
                   travel=0.01))
     # the paper-size scene (h_min 0.004 mm, 2 mm workpiece, 1 mm of travel) at slow speeds: the
-    # preflight refuses the explicit run above --max-hours 2 (its estimate: 3-7 h; it counts the
-    # initial cloud and stable step, so it is low: the paper's mesh refines to h_min)
+    # preflight refuses the explicit run above --max-hours 0.5 (its estimate: about 1 and 2 h; the
+    # paper's 1 m/s explicit cut measured 0.84 h, validation/results/paper_tables.md)
     for v in (0.5, 1.0):
         c.append(Case(f"paper_size_speed_{v:g}_exp", "speed_m_s", v, "explicit",
-                      {"cut": {"speed_m_s": v}}, travel=1.0, max_hours=2.0, paper_size=True))
+                      {"cut": {"speed_m_s": v}}, travel=1.0, max_hours=0.5, paper_size=True))
     # explicit CFL factor and step rule (10 m/s)
     for cfl in (0.3, 0.95, 1.0, 1.5, 3.0):
         c.append(Case(f"cfl_{cfl:g}_exp", "explicit.cfl", cfl, "explicit", {"explicit": {"cfl": cfl}},
@@ -182,7 +182,7 @@ def cases() -> list[Case]:
 #: the fast subset of tests/test_extremes.py: a SceneError, a TooLong refusal, a completed-sane
 #: case of each scheme and a named NumericalFailure (no explicit step size above the stable one
 #: is left to try: the scene refuses cfl > 1, and every rule at cfl 1 completes)
-QUICK = ("cfl_1.5_exp", "speed_0.5_exp", "speed_300_exp", "speed_300_imp", "newton_1it_imp")
+QUICK = ("cfl_1.5_exp", "speed_0.05_exp", "speed_300_exp", "speed_300_imp", "newton_1it_imp")
 
 
 def case_by_name(name: str) -> Case:
@@ -435,7 +435,7 @@ def table(results: dict) -> str:
         f"{json.dumps(BASE['mesh'])}), {TRAVEL} mm of travel unless the travel column says "
         f"otherwise, one axis moved per case; steady forces over the second half of the travel "
         f"(N per mm of width). Explicit cases are refused above an estimated {BUDGET_S:.0f} s "
-        f"(`--max-hours` {BUDGET_S / 3600:.3g}) except the paper-size ones (`--max-hours` 2).",
+        f"(`--max-hours` {BUDGET_S / 3600:.3g}) except the paper-size ones (`--max-hours` 0.5).",
         "",
         f"Outcomes: {c['completed-sane']} completed with sane results, {c['stopped-by-name']} "
         f"stopped by name, {c['FAIL']} FAIL. Written by `python validation/extremes.py` (each case in "
@@ -473,10 +473,10 @@ def table(results: dict) -> str:
 #: what the matrix found, by case-name prefix (written under the table)
 NOTES: dict[str, str] = {
     # what the matrix found, in words; every number of the page is in its table, made by this script
-    "speed_0.5_exp": (
-        "TooLong under the matrix's budget; `speed_1_short_exp` runs the explicit scheme at 1 m/s over a "
-        "shorter travel instead. The estimate column is the preflight model, calibrated on this machine "
-        "under load: compare it with the wall column of the completed cases."),
+    "speed_0.05_exp": (
+        "TooLong under the matrix's budget. The estimate column is the preflight model, the run model of "
+        "`pfem-skfem plan` at nominal costs per particle (no calibration run): compare it with the wall "
+        "column of the completed cases, which includes the process start and the first compilation."),
     "start_gap_0.001_exp": (
         "The start-gap and negative-rake explicit cases stopped with kind `energy` at their first tool "
         "contact before the fix of issue 14: the balance skipped the first 10 steps of a mesh (the "

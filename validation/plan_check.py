@@ -28,7 +28,7 @@ HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 
 STUDIES = ("paper_table4", "paper_table5", "paper_locking", "mesh_convergence_27")
-#: the runs the model's constants were fitted on (pfem_skfem/cutting/plan.py)
+#: the runs the model's constants were fitted on (pfem_skfem/cutting/run_model.py)
 FITTED = {("paper_table4", "aisi4340_10_implicit"), ("paper_table4", "aisi4340_13_explicit"),
           ("paper_table4", "aisi4340_20_explicit"), ("mesh_convergence_27", "aisi4340_27_explicit_h_min_mm-0.004"),
           ("mesh_convergence_27", "aisi4340_27_explicit_h_min_mm-0.00565685425"),
@@ -48,7 +48,8 @@ def rows_of(study: str) -> list[dict]:
 
 
 def check(studies=STUDIES) -> list[dict]:
-    from pfem_skfem.cutting.plan import calibrate, predict
+    from pfem_skfem.cutting.plan import calibrate
+    from pfem_skfem.cutting.run_model import predict
     from pfem_skfem.cutting.study_file import load_study
 
     out = []

@@ -13,7 +13,7 @@ cloud, h_min 0.008 mm) over 0.3 mm, changed one way each: 5 and 40 m/s, AISI 104
 constants of Jaspers & Dautzenberg 2002 through the scene's ``[material]`` overrides), a rake
 angle of +8°, half the depth of cut at 15 m/s, friction 0.3 at 20 m/s. The model's constants
 were fitted on AISI 4340 at rake 0°, depth 0.1 mm, frictionless, on the paper's mesh over 1 mm
-(:mod:`pfem_skfem.cutting.plan`).
+(:mod:`pfem_skfem.cutting.run_model`).
 
 Usage::
 

@@ -1,38 +1,19 @@
 """``pfem-skfem plan``: the cost of a whole run of each scheme, predicted from seconds of it.
 
 Two short calibration segments on the scene itself, one per scheme, measure what this machine
-pays per step on the scene's initial cloud; a model of how a cut grows turns them into the CPU
-time of the whole run (issue 15 item 4). The model and where its constants come from:
+pays per step and per remesh on the scene's initial cloud; the run model of
+:mod:`~pfem_skfem.cutting.run_model` (how a cut grows: steps, particles, cost per step and per
+remesh, with where its constants come from) turns them into the CPU time of the whole run (issue
+15 item 4).
 
-* **Steps.** Implicit: ``steps_per_mm`` × travel. Explicit: travel / (V dt) with the stable step of
-  the refined cut, dt = K_DT · cfl · h_min / c · √f (c = √(E/ρ), f the mass scaling): the mesh
-  refines to h_min at the tool tip within the first remeshes, so the step of the initial mesh
-  (the calibration's) lasts only a few micrometres of travel. K_DT = 0.69: the measured mean step
-  of seven explicit cuts gives 0.635–0.737 (the paper's mesh at 10, 13 and 20 m/s over 1 mm;
-  the reduced mesh at 10 m/s; the 27 m/s mesh study at h_min 0.008 / 0.00566 / 0.004 mm).
-* **Particles.** The cut refines the chip and the shear zones to h_min: N(s) = N₀ + A d/h_min²
-  (B + s) after s mm of travel, d the depth of cut; the mean over a travel T is
-  N₀ + A d/h_min² (B + T/2). A = 0.60, B = 0.25 mm: the paper's mesh ends 1 mm at 10 m/s with
-  5,320 particles and 0.5 mm at 27 m/s with 3,627, from 810.
-* **Cost per step** at N particles, from the calibration's cost c₀ at N₀: explicit c₀ N/N₀ (every
-  pass is linear in the mesh); implicit c₀ (N/N₀)^P_I, P_I = 1.15 (the sparse factorization grows
-  faster than the mesh; the paper-mesh 10 m/s implicit run, 295 ms per step at a mean of ~3,600
-  particles against 53 ms at 810).
-* **Remeshing** is a cost per remesh, not per step: every ``remesh.every_mm`` of travel, whatever
-  the step. The calibration times its remeshes apart (and forces one at its end, so there is
-  always one to time) and the run pays travel / every_mm of them, each scaled with N like a step.
-  The step and the remesh costs are medians (of three chunks of the segment, of the timed
-  remeshes), after an untimed warm-up step and remesh: a kernel compiled inside the segment (on
-  a fresh install, the first remesh takes seconds) would otherwise be paid by every step.
-  Folded into the step cost, as it was first, the remeshes of a calibration segment (on the
-  initial mesh a remesh interval is a few hundred explicit steps, against thousands in the
-  refined cut) were multiplied by every step of the run: 1.5-2.5x too much explicit CPU time on
-  the paper's Table 5 runs (``validation/results/plan_check.md``).
-
-The constants were fitted on the runs named above, so a check of the model must use others:
-``validation/plan_check.py`` compares the prediction with the measured CPU time of every finished
-case of the committed study tables, and says which were used to fit. The prediction is CPU time of
-one single-threaded process; wall time equals it on a free core and grows with the load.
+The step and the remesh costs are medians (of three chunks of the segment, of the timed remeshes),
+after an untimed warm-up step and remesh: a kernel compiled inside the segment (on a fresh
+install, the first remesh takes seconds) would otherwise be paid by every step. The calibration
+times its remeshes apart (and forces one at its end, so there is always one to time). Folded into
+the step cost, as it was first, the remeshes of a calibration segment (on the initial mesh a
+remesh interval is a few hundred explicit steps, against thousands in the refined cut) were
+multiplied by every step of the run: 1.5-2.5x too much explicit CPU time on the paper's Table 5
+runs (``validation/results/plan_check.md``).
 
 The recommendation is the scheme predicted faster; where the two are within 25 % of each other,
 either. Settings that keep the forces within a tolerance come from the measured trade study
@@ -41,51 +22,18 @@ either. Settings that keep the forces within a tolerance come from the measured 
 
 from __future__ import annotations
 
-import math
 import tempfile
 import time
-from dataclasses import asdict, dataclass
+from dataclasses import asdict
 
 from .preflight import _duration
+from .run_model import Calibration, predict
 from .scene import Scene, SceneError
 
-__all__ = ["Calibration", "Prediction", "calibrate", "predict", "plan", "K_DT", "A_GROWTH", "B_GROWTH", "P_IMPLICIT"]
+__all__ = ["calibrate", "plan", "describe", "CALIBRATION_STEPS"]
 
-K_DT = 0.69
-A_GROWTH = 0.60
-B_GROWTH = 0.25     # mm
-P_IMPLICIT = 1.15
 #: steps of a calibration segment (after the warm-up step and remesh)
 CALIBRATION_STEPS = {"explicit": 300, "implicit": 8}
-
-
-@dataclass(frozen=True)
-class Calibration:
-    """What a short segment of one scheme measured on this machine."""
-
-    scheme: str
-    steps: int
-    particles: int          #: particles of the segment's mesh
-    cpu_s_per_step: float   #: CPU time per step, remeshing excluded: median of three chunks (s)
-    dt_s: float             #: mean time step of the segment (s)
-    cpu_s: float            #: CPU time of the whole segment, the warm-up step included (s)
-    cpu_s_per_remesh: float = 0.0  #: CPU time of one remesh with its mesh objects: median (s)
-    remeshes: int = 0       #: remeshes timed (those of the segment and one at its end)
-
-
-@dataclass(frozen=True)
-class Prediction:
-    """The whole run of one scheme, predicted."""
-
-    scheme: str
-    steps: int
-    dt_s: float
-    particles_mean: float
-    particles_end: float
-    cpu_s_per_step: float   #: at the mean particle count
-    cpu_s: float            #: the whole run, one single-threaded process
-    remeshes: int = 0       #: remeshes of the run (travel / every_mm)
-    cpu_s_remeshing: float = 0.0   #: their share of cpu_s
 
 
 def calibrate(scene: Scene, scheme: str, steps: int | None = None) -> Calibration:
@@ -128,31 +76,6 @@ def calibrate(scene: Scene, scheme: str, steps: int | None = None) -> Calibratio
     return Calibration(scheme, n, particles, float(sorted(chunk_cost)[len(chunk_cost) // 2]), dt,
                        time.process_time() - cpu_all, float(sorted(remesh_cpu)[len(remesh_cpu) // 2]),
                        len(remesh_cpu))
-
-
-def predict(scene: Scene, cal: Calibration) -> Prediction:
-    """The whole run of ``cal.scheme`` on ``scene`` from its calibration (module docstring)."""
-    sc = scene.data
-    mat = scene.material()
-    h, d, T = sc["mesh"]["h_min_mm"], sc["cut"]["depth_mm"], sc["cut"]["travel_mm"]
-    if cal.scheme == "explicit":
-        c = math.sqrt(mat.E / mat.density)                        # mm/s
-        f = sc["explicit"]["mass_scaling"]
-        dt = min(cal.dt_s, K_DT * sc["explicit"]["cfl"] * h / c * math.sqrt(f))
-        steps = math.ceil(T / (scene.speed * dt))
-    else:
-        steps = math.ceil(sc["implicit"]["steps_per_mm"] * T)
-        dt = 1.0 / (sc["implicit"]["steps_per_mm"] * scene.speed)
-    grow = A_GROWTH * d / (h * h)
-    n_mean = cal.particles + grow * (B_GROWTH + 0.5 * T)
-    n_end = cal.particles + grow * (B_GROWTH + T)
-    power = 1.0 if cal.scheme == "explicit" else P_IMPLICIT
-    scale = (n_mean / cal.particles) ** power
-    per_step = cal.cpu_s_per_step * scale
-    remeshes = math.ceil(T / sc["remesh"]["every_mm"] * (1 - 1e-12))
-    remeshing = remeshes * cal.cpu_s_per_remesh * scale
-    return Prediction(cal.scheme, int(steps), dt, n_mean, n_end, per_step, steps * per_step + remeshing,
-                      remeshes, remeshing)
 
 
 def plan(scene: Scene, *, schemes=("explicit", "implicit"), tolerance: float = 2.0,

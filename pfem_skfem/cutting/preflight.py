@@ -5,21 +5,18 @@
 predicts the particles, steps, wall time and memory of a run, and :func:`preflight` refuses a run
 that would not fit in memory or, explicit, would take longer than a limit.
 
-The cost model is calibrated on this project's demo scene (373 particles at the start, one thread,
-on a 2-core machine shared with other jobs), per particle of the initial cloud and per estimated
-step: ``EXPLICIT_S_PER_PARTICLE_STEP`` = 25 µs (0.01 mm of the explicit demo took 3.4 s; the stable
-step of its initial mesh, 2.76e-9 s, predicts 363 steps, the mesh refined in the chip and it took
-576) and ``IMPLICIT_S_PER_PARTICLE_STEP`` = 0.47 ms (50 implicit steps of 0.02 mm in 8.7 s, about 5
-Newton iterations each). The memory
-model, ``BYTES_PER_PARTICLE`` above a ``BASE_BYTES`` = 300 MB of libraries, is the measured peak
-above the libraries of a few steps: implicit 32 kB per particle (0.30 and 1.02 GB on 9 480 and
-37 804 particles; the sparse factorization dominates), explicit 12 kB (0.42 GB on 37 804).
+The cost is the run model of :mod:`~.run_model`, the one ``pfem-skfem plan`` uses, at its
+nominal costs per particle instead of a measured calibration: the same steps (explicit: the
+stable step of the refined cut, not of the initial mesh, which is 2-4x longer), the same particle
+growth and cost per step and per remesh; ``plan`` measures what the nominal costs assume. The
+memory model, ``BYTES_PER_PARTICLE`` above a ``BASE_BYTES`` = 300 MB of libraries, is the measured
+peak above the libraries of a few steps: implicit 32 kB per particle (0.30 and 1.02 GB on 9 480
+and 37 804 particles; the sparse factorization dominates), explicit 12 kB (0.42 GB on 37 804).
 Units: mm, s, bytes.
 """
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -27,11 +24,8 @@ from .scene import Scene, SceneError
 from .scene_meaning import check_formulation, check_meaning, scene_warnings  # noqa: F401  (re-exported)
 
 __all__ = ["check_meaning", "scene_warnings", "estimate", "preflight", "Estimate", "TooLong",
-           "OutOfMemory", "EXPLICIT_S_PER_PARTICLE_STEP", "IMPLICIT_S_PER_PARTICLE_STEP",
-           "BYTES_PER_PARTICLE", "BASE_BYTES"]
+           "OutOfMemory", "BYTES_PER_PARTICLE", "BASE_BYTES"]
 
-EXPLICIT_S_PER_PARTICLE_STEP = 25e-6
-IMPLICIT_S_PER_PARTICLE_STEP = 0.47e-3
 BYTES_PER_PARTICLE = {"implicit": 32e3, "explicit": 12e3}
 BASE_BYTES = 300e6
 
@@ -51,17 +45,19 @@ class Estimate:
     scheme: str
     particles: int           #: particles of the initial cloud
     steps: int               #: time steps to the travel
-    dt_s: float              #: time step (s): stable step of the initial mesh, or 1/(steps_per_mm V)
-    wall_s: float            #: predicted wall time (s)
+    dt_s: float              #: time step (s): stable step of the refined cut, or 1/(steps_per_mm V)
+    wall_s: float            #: predicted wall time on a free core, = CPU time (s)
     memory_bytes: float      #: predicted peak memory (bytes)
     available_bytes: float | None  #: memory available now (bytes), None if unknown
+    particles_end: float = 0.0     #: particles predicted at the end of the travel
 
     def describe(self) -> str:
         """Two lines for ``pfem-skfem check``."""
         avail = ("unknown" if self.available_bytes is None
                  else f"{self.available_bytes / 1e9:.1f} GB available")
-        return (f"estimate ({self.scheme}): {self.particles} particles, {self.steps} steps of "
-                f"{self.dt_s:.3g} s, wall time about {_duration(self.wall_s)}\n"
+        return (f"estimate ({self.scheme}): {self.particles} particles ({self.particles_end:.0f} at "
+                f"the end), {self.steps} steps of {self.dt_s:.3g} s, wall time about "
+                f"{_duration(self.wall_s)} (nominal costs; `pfem-skfem plan` measures them)\n"
                 f"memory: about {self.memory_bytes / 1e9:.2f} GB ({avail})")
 
 
@@ -102,11 +98,12 @@ def available_memory() -> float | None:
 
 def estimate(scene: Scene, scheme: str | None = None) -> Estimate:
     """Particles, steps, wall time and memory of a run of ``scene`` (``scheme`` overrides
-    ``[scheme] name``). The explicit step is the stable step of the initial mesh
-    (:func:`~pfem_skfem.integrators.stable_time_step` with the scene's cfl, rule and mass
-    scaling); the mesh refines in the chip towards h_min, so the real step is smaller (0.63× on
-    the demo); the calibrated cost per step absorbs that.
-    Raises :class:`OutOfMemory` before building a cloud that would not fit."""
+    ``[scheme] name``): the run model of :mod:`~.run_model` on a nominal calibration (module
+    docstring). The explicit step is the stable step of the refined cut, capped by that of the
+    initial mesh (:func:`~pfem_skfem.integrators.stable_time_step` with the scene's cfl, rule and
+    mass scaling). Raises :class:`OutOfMemory` before building a cloud that would not fit."""
+    from .run_model import nominal_calibration, predict
+
     sc = scene.data
     scheme = scheme or sc["scheme"]["name"]
     n = particle_count(scene)
@@ -117,7 +114,6 @@ def estimate(scene: Scene, scheme: str | None = None) -> Estimate:
         raise OutOfMemory(f"the workpiece needs about {memory / 1e9:.1f} GB ({n} particles × "
                           f"{per / 1e3:.0f} kB, {scheme}) but {avail / 1e9:.1f} GB are available: "
                           f"make [workpiece] length_mm/height_mm smaller or [mesh] spacing_*_mm larger")
-    travel_time = sc["cut"]["travel_mm"] / scene.speed
     if scheme == "explicit":
         from ..fem import Problem
         from ..integrators import stable_time_step
@@ -130,12 +126,10 @@ def estimate(scene: Scene, scheme: str | None = None) -> Estimate:
         dt = stable_time_step(problem, state.x, cfl=sc["explicit"]["cfl"],
                               rule=sc["explicit"]["time_step_rule"],
                               mass_scaling=sc["explicit"]["mass_scaling"]).used
-        cost = EXPLICIT_S_PER_PARTICLE_STEP
     else:
         dt = 1.0 / (sc["implicit"]["steps_per_mm"] * scene.speed)
-        cost = IMPLICIT_S_PER_PARTICLE_STEP
-    steps = max(1, math.ceil(travel_time / dt * (1 - 1e-12)))
-    return Estimate(scheme, n, steps, dt, steps * n * cost, memory, avail)
+    pred = predict(scene, nominal_calibration(scheme, n, dt))
+    return Estimate(scheme, n, pred.steps, pred.dt_s, pred.cpu_s, memory, avail, pred.particles_end)
 
 
 def preflight(scene: Scene, scheme: str | None = None, *, max_hours: float = 24.0,
