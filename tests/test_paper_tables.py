@@ -233,3 +233,27 @@ def test_predict_seconds_is_speed_model():
         pi, pe = predict_seconds(e, i, r["speed_m_s"], 1.0)
         assert pi / 3600 == pytest.approx(r["implicit_h"]) and pe / 3600 == pytest.approx(r["explicit_h"])
         assert predict_seconds(e, i, r["speed_m_s"], 0.5) == pytest.approx((pi / 2, pe / 2))
+
+
+def test_the_mesh_error_bar_of_the_paper_mesh_goes_beside_its_value(tmp_path):
+    """converged_reference.csv's paper-mesh rows give the relative bar, printed as ``± x %``
+    after the value and before the paper's; other levels, unfinished rows and other speeds
+    give none, and a pending cell is left as it is."""
+    pt = _module()
+    path = tmp_path / "converged_reference.csv"
+    cols = ("study", "speed_m_s", "scheme", "output", "paper_mesh", "state", "value", "error_bar")
+    rows = [("mc10", "10.0", "explicit", "Fc_N_per_mm", "True", "done", "180.0", "1.8"),
+            ("mc10", "10.0", "explicit", "Fc_N_per_mm", "False", "done", "179.0", "0.5"),
+            ("mc10", "10.0", "implicit", "Fc_N_per_mm", "True", "running", "181.0", "9.0"),
+            ("mc10", "10.0", "explicit", "Ff_N_per_mm", "True", "done", "60.0", "")]
+    with open(path, "w", newline="") as fh:
+        csv.writer(fh).writerows([cols, *rows])
+    bars = pt.mesh_error_bars(path)
+    assert set(bars) == {(10.0, "explicit", "Fc_N_per_mm")}
+    assert bars[(10.0, "explicit", "Fc_N_per_mm")]["rel"] == pytest.approx(0.01, rel=1e-12)
+    assert pt.with_bar("181.6 (179.7)", bars, 10, "explicit", "Fc_N_per_mm") == "181.6 ±1.0 % (179.7)"
+    assert pt.with_bar("183.7", bars, 10, "explicit", "Fc_N_per_mm") == "183.7 ±1.0 %"
+    assert pt.with_bar("181.6 (179.7)", bars, 10, "implicit", "Fc_N_per_mm") == "181.6 (179.7)"
+    assert pt.with_bar("181.6 (179.7)", bars, 13, "explicit", "Fc_N_per_mm") == "181.6 (179.7)"
+    assert pt.with_bar("pending (179.7)", bars, 10, "explicit", "Fc_N_per_mm") == "pending (179.7)"
+    assert pt.mesh_error_bars(tmp_path / "absent.csv") == {}

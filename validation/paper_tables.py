@@ -41,6 +41,7 @@ HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 
 from legacy_names import renamed, renamed_csv  # noqa: E402
+from mesh_error_bar import mesh_error_bars, with_bar  # noqa: E402
 from paper_comparison import FIELDS, TABLE4, TABLE5, TABLE6, predict_seconds, speed_model  # noqa: E402
 
 #: Table 3 (implicit, 20 m/s, 1 mm of travel): computing time (h) per number of time steps
@@ -348,8 +349,10 @@ def timing_table(study: str, rs: list[Run], pred: dict, fitted: set = frozenset(
     return lines
 
 
-def forces_table(rs: list[Run], extra: dict[str, Run]) -> list[str]:
-    """Table 6 (Table 4's runs); ``extra``: runs of the same cut from another study (†)."""
+def forces_table(rs: list[Run], extra: dict[str, Run], bars: dict | None = None) -> list[str]:
+    """Table 6 (Table 4's runs); ``extra``: runs of the same cut from another study (†); ``bars``:
+    :func:`mesh_error_bars`, printed beside the values of the speeds that have them."""
+    bars = bars or {}
     lines = ["| V (m/s) | F_c implicit (paper) | F_c explicit (paper) | ΔF_c % (paper) | "
              "F_f implicit (paper) | F_f explicit (paper) | ΔF_f % (paper) |", "|---|---|---|---|---|---|---|"]
     by = {r.key: r for r in rs}
@@ -362,7 +365,8 @@ def forces_table(rs: list[Run], extra: dict[str, Run]) -> list[str]:
                 if (r is None or not r.done) and v == 10 and s in extra:
                     r, mark = extra[s], "†"
                 vals[(k, s)] = r.get(name) if r else None
-                cells.append((_cell(r, vals[(k, s)], paper[s][k], '.1f') if r else f"pending ({paper[s][k]})") + mark)
+                cell = _cell(r, vals[(k, s)], paper[s][k], '.1f') if r else f"pending ({paper[s][k]})"
+                cells.append(with_bar(cell, bars, v, s, name) + mark)
             pi, pe = paper["implicit"][k], paper["explicit"][k]
             mi, me = vals[(k, "implicit")], vals[(k, "explicit")]
             d = None if (mi is None or me is None) else 100 * abs(mi - me) / mi
@@ -371,7 +375,8 @@ def forces_table(rs: list[Run], extra: dict[str, Run]) -> list[str]:
     return lines
 
 
-def table5_forces(rs: list[Run]) -> list[str]:
+def table5_forces(rs: list[Run], bars: dict | None = None) -> list[str]:
+    bars = bars or {}
     lines = ["| V (m/s) | F_c implicit | F_c explicit | F_f implicit | F_f explicit |", "|---|---|---|---|---|"]
     by = {r.key: r for r in rs}
     for v in TABLE5:
@@ -379,7 +384,8 @@ def table5_forces(rs: list[Run]) -> list[str]:
         for name in ("Fc_N_per_mm", "Ff_N_per_mm"):
             for s in ("implicit", "explicit"):
                 r = by[(v, s)]
-                cells.append(_n(r.get(name), ".1f") if r.done else _state(r).split(":")[0])
+                cells.append(with_bar(_n(r.get(name), ".1f"), bars, v, s, name) if r.done
+                             else _state(r).split(":")[0])
         lines.append(f"| {v} | " + " | ".join(cells) + " |")
     return lines
 
@@ -424,7 +430,8 @@ def locking_table(rs: list[Run]) -> list[str]:
     return lines
 
 
-def fields_table(rs4: list[Run], extra: dict[str, Run]) -> list[str]:
+def fields_table(rs4: list[Run], extra: dict[str, Run], bars: dict | None = None) -> list[str]:
+    bars = bars or {}
     lines = ["| V (m/s) | scheme | max σ_vM MPa (paper) | max T K (paper) | max ε̇ 1/s (paper) |", "|---|---|---|---|---|"]
     by = {r.key: r for r in rs4}
     diff = []
@@ -436,7 +443,7 @@ def fields_table(rs4: list[Run], extra: dict[str, Run]) -> list[str]:
                 r, mark = extra[s], "†"
             got[s] = r
             lines.append(f"| {v} | {s}{mark} | {_cell(r, r.get('max_von_mises_MPa'), sig, '.0f')} | "
-                         f"{_cell(r, r.get('max_temperature_K'), temp, '.0f')} | "
+                         f"{with_bar(_cell(r, r.get('max_temperature_K'), temp, '.0f'), bars, v, s, 'max_temperature_K')} | "
                          f"{_cell(r, r.get('max_strain_rate_1_s'), rate, '.2g', '.0e')} |")
         ds, dt = FIELD_SCHEME_DIFFERENCE[v]
         e, i = got["explicit"], got["implicit"]
@@ -816,13 +823,21 @@ def build(folders: list[Path], out: Path) -> str:
 
     # Table 6
     P += ["## Table 6: steady cutting and feed forces (N/mm), Table 4's runs (1 mm)", ""]
-    P += forces_table(all_runs["paper_table4"], lock_mixed)
+    bars = mesh_error_bars()
+    with_bars = sorted({int(v) if v == int(v) else v for v, _, _ in bars})
+    P += forces_table(all_runs["paper_table4"], lock_mixed, bars)
     P += ["", "Δ = |implicit − explicit| / implicit; the paper's Δ as printed (its 13 m/s ΔF_c, 0.33, "
           "does not follow from its forces: 0.22)."
+          + (f" ±: the mesh error bar of the paper's mesh, relative, measured at "
+             f"{', '.join(f'{v:g}' for v in with_bars)} m/s by a mesh-convergence study of the same cut "
+             f"(GCI of the finest three levels, or the spread of the levels where they do not converge "
+             f"monotonically: `validation/results/converged_reference.md`); the other speeds have "
+             f"none measured. A difference from the paper smaller than it is not resolved by the "
+             f"mesh." if bars else "")
           + (" †: the locking study's mixed case at 10 m/s, the same cut (scene, 1 mm, mixed element) "
              "as Table 4's, while Table 4's own is pending." if lock_mixed else ""),
           "", "Forces of Table 5's runs (0.5 mm, steady window 0.25–0.5 mm; the paper gives none):", ""]
-    P += table5_forces(all_runs["paper_table5"]) + [""]
+    P += table5_forces(all_runs["paper_table5"], bars) + [""]
     fig_forces(all_runs, figs / "forces_vs_speed.png")
     P += ["![forces against speed](figures/forces_vs_speed.png)", ""]
 
@@ -841,9 +856,12 @@ def build(folders: list[Path], out: Path) -> str:
 
     # fields
     P += ["## Field maxima (Sect. 7.3; Table 4's runs at 1 and 10 m/s)", ""]
-    P += fields_table(all_runs["paper_table4"], lock_mixed)
+    P += fields_table(all_runs["paper_table4"], lock_mixed, bars)
     P += ["", "Ours are maxima over the whole run (`summary.json`); the paper's are read off its contour plots "
-          "(Figs. 7–12), \"around\"." + (" †: as in Table 6." if lock_mixed else ""), ""]
+          "(Figs. 7–12), \"around\"." + (" †: as in Table 6." if lock_mixed else "")
+          + (" ±: as in Table 6, the relative mesh error bar of the maximum temperature on the paper's "
+             "mesh (at 1 m/s the mesh study cuts 0.5 mm, not 1 mm: its relative bar is applied)."
+             if any(k[2] == "max_temperature_K" and k[0] in (1.0, 10.0) for k in bars) else ""), ""]
 
     # chips
     P += ["## Chip shapes (Fig. 5)", ""]
