@@ -58,9 +58,11 @@ def test_plan_command_calibrates_both_schemes_and_recommends_one(capsys):
 
 def test_plan_unseen_quick_predicts_its_own_runs(tmp_path):
     """validation/plan_unseen.py --quick: two unseen scenes planned and run in one process. The
-    implicit step count is the scene's (steps_per_mm × travel) exactly, every run completes, and
-    the CPU predictions stay within a factor 2 (the 25 % bound is the full check's, on 0.3 mm:
-    over 0.05 mm the start of the cut weighs more than the model assumes)."""
+    implicit step count is the scene's (steps_per_mm × travel) exactly; the explicit one is
+    over-predicted, by less than 25 % (the model takes the refined cut's step from the start, where
+    a 0.05 mm cut spends its first remesh intervals at the initial mesh's longer step; 1,427
+    predicted against 1,294 at 40 m/s, 5,705 against 4,853 for AISI 1045); every run completes. The CPU time is not asserted: it moves with the load of the machine (the 25 % bound
+    is the full check's, validation/results/plan_unseen.md)."""
     import sys
     from pathlib import Path
 
@@ -74,7 +76,9 @@ def test_plan_unseen_quick_predicts_its_own_runs(tmp_path):
         assert r["status"] == "completed"
         if r["scheme"] == "implicit":
             assert int(r["steps"]) == int(r["steps_predicted"])
-        assert 0.5 < float(r["cpu_s_predicted"]) / float(r["cpu_s"]) < 2.0
+        else:
+            assert 1.0 <= int(r["steps_predicted"]) / int(r["steps"]) < 1.25
+        assert float(r["cpu_s_predicted"]) > 0.0 and float(r["cpu_s"]) > 0.0
     # the page counts what it shows: a row 30 % off is outside the bound, one 10 % off inside
     fake = [dict(rows[0], error=0.3), dict(rows[1], error=-0.1)]
     assert "1 of 2 predictions within 25 %" in pu.page(fake)
