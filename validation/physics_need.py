@@ -6,7 +6,10 @@ mesh, explicit) runs with the full physics and with one simplification at a time
 * ``adiabatic`` — ``[physics] conduction = false``: the plastic heat is generated but not conducted;
 * ``isothermal`` — ``[physics] thermal = false``: no heat at all (the flow stress at room temperature);
 * ``rate_independent`` — ``[physics] rate_dependent = false``: no Johnson-Cook rate term;
-* ``isothermal_rate_independent`` — both, the cheapest model.
+* ``isothermal_rate_independent`` — both, the cheapest model;
+* ``friction_0.1``, ``friction_0.3`` — ``[tool] friction`` μ = 0.1, 0.3 on the rake and flank faces,
+  against the paper's frictionless tool: the other way round, the error of modelling a cut whose
+  real interface has that friction as frictionless (and what the friction costs).
 
 Each output (steady F_c and F_f over the second half of the travel, maximum temperature, chip
 thickness) is compared with the full-physics run of the same speed and mesh: this is the
@@ -18,7 +21,7 @@ the tolerance (default 1 %).
 Usage::
 
     python validation/physics_need.py                 # 10 and 27 m/s, 0.4 mm (about 20 min)
-    python validation/physics_need.py --quick         # 10 m/s, 0.1 mm (the test's setting)
+    python validation/physics_need.py --quick         # 10 m/s, 0.1 mm, three variants (the test's)
     python validation/physics_need.py --speeds 1 10 27 --travel 0.4
 
 Writes ``validation/results/physics_need.md`` and ``.csv`` (unless ``--no-write``; ``--quick``
@@ -38,20 +41,26 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 
+#: each variant's overrides of the scene, by section; "full" is the paper's model
 VARIANTS = {
     "full": {},
-    "adiabatic": {"conduction": False},
-    "isothermal": {"thermal": False},
-    "rate_independent": {"rate_dependent": False},
-    "isothermal_rate_independent": {"thermal": False, "rate_dependent": False},
+    "adiabatic": {"physics": {"conduction": False}},
+    "isothermal": {"physics": {"thermal": False}},
+    "rate_independent": {"physics": {"rate_dependent": False}},
+    "isothermal_rate_independent": {"physics": {"thermal": False, "rate_dependent": False}},
+    "friction_0.1": {"tool": {"friction": 0.1}},
+    "friction_0.3": {"tool": {"friction": 0.3}},
 }
+#: the variants of ``--quick`` (tests/test_physics_need.py)
+QUICK_VARIANTS = ("full", "adiabatic", "friction_0.3")
 OUTPUTS = (("Fc_N_per_mm", "F_c (N/mm)"), ("Ff_N_per_mm", "F_f (N/mm)"),
            ("max_temperature_K", "T_max (K)"), ("chip_thickness_mm", "chip thickness (mm)"))
 
 
 def run(speeds=(10.0, 27.0), travel: float = 0.4, scheme: str = "explicit",
-        out: str | Path = "runs/physics_need", progress: bool = False) -> list[dict]:
-    """One row per (speed, variant): the measured outputs, wall and CPU time."""
+        out: str | Path = "runs/physics_need", progress: bool = False, variants=None) -> list[dict]:
+    """One row per (speed, variant): the measured outputs, wall and CPU time. ``variants``: names
+    of :data:`VARIANTS` (default all, "full" first)."""
     from pfem_skfem.cutting import run_scene
     from reduced_cut import reduced_scene
 
@@ -59,9 +68,11 @@ def run(speeds=(10.0, 27.0), travel: float = 0.4, scheme: str = "explicit",
     run_scene(reduced_scene(0.005), Path(out) / "warm_up", scheme=scheme, progress=False, overwrite=True)
     rows = []
     for speed in speeds:
-        for name, physics in VARIANTS.items():
+        for name in variants or VARIANTS:
+            overrides = VARIANTS[name]
             sc = reduced_scene(travel, speed=float(speed))
-            sc.data["physics"].update(physics)
+            for section, keys in overrides.items():
+                sc.data[section].update(keys)
             tic, cpu = time.perf_counter(), time.process_time()
             s = run_scene(sc, Path(out) / f"{speed:g}_{name}", scheme=scheme, progress=progress, overwrite=True)
             steady = s.get("steady") or {}
@@ -148,7 +159,15 @@ def page(rows: list[dict], tol: float, command: str) -> str:
     else:
         P.append(f"- No simplification keeps both forces within {100 * tol:g} % at any speed measured: "
                  "the cut needs the heat equation with conduction and the rate term, as the paper models it.")
-    P += ["", "Every switch is a scene key of `[physics]`: `thermal`, `conduction`, `rate_dependent`."]
+    for r in rows:
+        if r["variant"].startswith("friction_"):
+            c = r["change"]
+            P.append(f"- {r['variant']} at {r['speed_m_s']:g} m/s (μ = {r['variant'].split('_')[1]} against the "
+                     f"frictionless tool): F_c {pct(c['Fc_N_per_mm'])}, F_f {pct(c['Ff_N_per_mm'])}; this is the "
+                     "error of a frictionless model of a cut with that friction, not a simplification of the "
+                     "paper's frictionless cut.")
+    P += ["", "Every switch is a scene key: `[physics]` `thermal`, `conduction`, `rate_dependent`, and "
+          "`[tool]` `friction`."]
     return "\n".join(P) + "\n"
 
 
@@ -164,7 +183,7 @@ def write_csv(rows: list[dict], path: Path) -> None:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--quick", action="store_true", help="10 m/s, 0.1 mm")
+    ap.add_argument("--quick", action="store_true", help="10 m/s, 0.1 mm, the variants QUICK_VARIANTS")
     ap.add_argument("--speeds", type=float, nargs="+", default=None)
     ap.add_argument("--travel", type=float, default=None)
     ap.add_argument("--tolerance", type=float, default=1.0, help="percent (default 1)")
@@ -179,7 +198,8 @@ def main(argv=None) -> int:
         rows = json.loads(Path(args.reread).read_text())
         speeds, travel = sorted({r["speed_m_s"] for r in rows}), rows[0]["travel_mm"]
     else:
-        rows = run(speeds, travel, out=args.out, progress=not args.json)
+        rows = run(speeds, travel, out=args.out, progress=not args.json,
+                   variants=QUICK_VARIANTS if args.quick else None)
     command = "python validation/physics_need.py" + (" --quick" if args.quick else "") + (
         f" --speeds {' '.join(f'{s:g}' for s in speeds)}" if args.speeds else "") + (
         f" --travel {travel:g}" if args.travel else "")
