@@ -90,22 +90,32 @@ def row(run_dir: Path) -> dict:
     return out
 
 
-def table(rows: list[dict]) -> str:
+def table(rows: list[dict], bars: dict | None = None) -> str:
+    """The runs' table; ``bars`` (:func:`mesh_error_bar.mesh_error_bars`) puts the mesh error bar
+    of the paper's mesh beside the forces and the maximum temperature of a mixed-element run at a
+    speed that has a mesh study."""
+    from mesh_error_bar import with_bar
+
+    bars = bars or {}
     fmt = lambda v, f: "–" if v is None else format(v, f)  # noqa: E731
     lines = ["| run | scheme | V (m/s) | travel (mm) | steps (paper) | wall h (paper) | F_c N/mm (paper) | "
              "F_f N/mm (paper) | max σ_vM MPa | max T K | max ė 1/s | particles |",
              "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         pf = r.get("paper_fields", (None, None, None))
+        own = bars if r.get("formulation", "mixed") == "mixed" else {}
+
+        def cell(value, paper, key, f):
+            return with_bar(f"{fmt(value, f)} ({paper})", own, r["speed_m_s"], r["scheme"], key)
         lines.append(
             f"| {Path(r['run']).name} ({r['status'].split(':')[0]}) | {r['scheme']} | {r['speed_m_s']} | "
             f"{r['travel_mm']:.3f} | {r['steps']} ({r.get('paper_steps', '–')}) | "
-            f"{r['wall_h']:.2f} ({r.get('paper_wall_h', '–')}) | {fmt(r['Fc_N_per_mm'], '.1f')} "
-            f"({r.get('paper_Fc_N_per_mm', '–')}) | {fmt(r['Ff_N_per_mm'], '.1f')} "
-            f"({r.get('paper_Ff_N_per_mm', '–')}) | "
-            f"{r['max_von_mises_MPa']:.0f} ({fmt(pf[0], '.0f')}) | {r['max_temperature_K']:.0f} "
-            f"({fmt(pf[1], '.0f')}) | {r['max_strain_rate_1_s']:.1e} ({fmt(pf[2], '.0e')}) | "
-            f"{r['particles']} |")
+            f"{r['wall_h']:.2f} ({r.get('paper_wall_h', '–')}) | "
+            f"{cell(r['Fc_N_per_mm'], r.get('paper_Fc_N_per_mm', '–'), 'Fc_N_per_mm', '.1f')} | "
+            f"{cell(r['Ff_N_per_mm'], r.get('paper_Ff_N_per_mm', '–'), 'Ff_N_per_mm', '.1f')} | "
+            f"{r['max_von_mises_MPa']:.0f} ({fmt(pf[0], '.0f')}) | "
+            f"{cell(r['max_temperature_K'], fmt(pf[1], '.0f'), 'max_temperature_K', '.0f')} | "
+            f"{r['max_strain_rate_1_s']:.1e} ({fmt(pf[2], '.0e')}) | {r['particles']} |")
     return "\n".join(lines)
 
 
@@ -214,8 +224,15 @@ def main(argv=None) -> int:
     ap.add_argument("runs", nargs="+", help="output folders of runs (with summary.json)")
     ap.add_argument("--no-write", action="store_true")
     args = ap.parse_args(argv)
+    from mesh_error_bar import mesh_error_bars
+
     rows = [row(Path(r)) for r in args.runs]
-    text = table(rows)
+    bars = mesh_error_bars()
+    text = table(rows, bars)
+    if any((float(r["speed_m_s"]), r["scheme"], "Fc_N_per_mm") in bars for r in rows):
+        text += ("\n\n±: the mesh error bar of the paper's mesh, relative, from the mesh-convergence study "
+                 "of the same cut (`validation/results/converged_reference.md`): a difference from the "
+                 "paper smaller than it is not resolved by the mesh.")
     per_travel = travel_table(rows)
     if per_travel:
         text += "\n\n" + per_travel

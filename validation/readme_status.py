@@ -14,7 +14,8 @@ Sources: ``paper_comparison.csv`` (``validation/paper_comparison.py`` over the f
 (``validation/scheme_agreement.py --quick``), ``locking.csv`` (``validation/locking.py``),
 ``nodal_pressure.csv`` (``validation/nodal_pressure_cut.py --quick``),
 ``contact_convergence_steps.csv`` / ``_kappa.csv`` (``validation/contact_convergence.py --only steps``
-/ ``--only kappa``).
+/ ``--only kappa``), ``converged_reference.csv`` (``validation/converged_reference.py`` over the
+mesh studies).
 """
 
 from __future__ import annotations
@@ -56,6 +57,16 @@ def status_block() -> str:
              f"machine, {_f(e, 'ms_per_step'):.2f} / {_f(i, 'ms_per_step'):.0f} ms per step (paper: "
              f"{e['paper_wall_h']} / {i['paper_wall_h']} h); {_f(i, 'newton_per_step'):.1f} Newton "
              f"iterations per implicit step."]
+    sys.path.insert(0, str(HERE))
+    from mesh_error_bar import mesh_error_bars
+
+    bars = mesh_error_bars(RESULTS / "converged_reference.csv")
+    keys = [(10.0, s, o) for o in ("Fc_N_per_mm", "Ff_N_per_mm") for s in ("explicit", "implicit")]
+    if all(k in bars for k in keys):
+        b = [100 * bars[k]["rel"] for k in keys]
+        lines[-1] += (f" The mesh error bar of these numbers on the paper's mesh (mesh-convergence study of the "
+                      f"same cut, `validation/results/converged_reference.md`): F_c ±{b[0]:.1f} / ±{b[1]:.1f} %, "
+                      f"F_f ±{b[2]:.1f} / ±{b[3]:.1f} %.")
     npe = full.get(("explicit", "nodal_pressure"))
     if npe:
         lines.append(f"- The averaged nodal pressure element (`formulation = \"nodal_pressure\"`, explicit, no "
