@@ -84,7 +84,7 @@ CASES = [
     ("too-long", lambda t: ["run", "--scheme", "explicit", "--max-hours", "1e-6", "--out", str(t / "o")], 2, "above --max-hours 1e-06: use --scheme implicit"),
     ("max-hours", lambda t: ["run", "--max-hours", "0"], 2, "--max-hours must be > 0"),
     ("huge-check", lambda t: ["check", S(t, workpiece={"length_mm": 1e6})], 4, "GB are available"),
-    ("huge-run", lambda t: ["run", S(t, workpiece={"length_mm": 1e6}), "--out", str(t / "o")], 4, "make [workpiece] length_mm/height_mm smaller"),
+    ("huge-run", lambda t: ["run", S(t, workpiece={"length_mm": 1e6}), "--out", str(t / "o")], 4, "make [workpiece] length_mm/height_mm or [cut] travel_mm smaller"),
     ("binary-scene", lambda t: ["check", binary_file(t)], 2, "is not UTF-8 text (byte 0x80 at offset 0)"),
     ("nul-scene", lambda t: ["run", nul_file(t)], 2, "holds NUL bytes"),
     ("toml-syntax", lambda t: ["check", text_file(t, "[cut\n")], 2, "scene is not valid TOML"),
@@ -181,17 +181,19 @@ def test_plot_calls_plot_run(tmp_path, monkeypatch, capsys):
 
 
 def test_memory_estimate_is_particles_times_bytes(monkeypatch, capsys, tmp_path):
-    """The memory model (preflight.BASE_BYTES + BYTES_PER_PARTICLE × particles) against a machine
-    with 0.25 GB free: the demo (375 particles: 0.312 GB implicit, 0.304 GB explicit) is refused
-    with exit 4 before any cloud is built, and the run folder is not created."""
+    """The memory model (preflight.BASE_BYTES + BYTES_PER_PARTICLE × the particles predicted at the
+    end of the cut) against a machine with 0.25 GB free: the demo (375 particles at the start, 585
+    at the end of its 0.1 mm: 375 + 0.60 · 0.1 mm / (0.01 mm)² · (0.25 + 0.1) mm; 0.319 GB
+    implicit, 0.307 GB explicit) is refused with exit 4 before any cloud is built, and the run
+    folder is not created."""
     from pfem_skfem.cutting import preflight
     monkeypatch.setattr(preflight, "available_memory", lambda: 0.25e9)
     assert cli.main(["run", "--out", str(tmp_path / "o")]) == 4
     err = capsys.readouterr().err
-    assert "needs about 0.3 GB (375 particles × 32 kB, implicit) but 0.2 GB are available" in err
+    assert "needs about 0.3 GB (585 particles at the end of the cut × 32 kB, implicit) but 0.2 GB are available" in err
     assert not (tmp_path / "o").exists()
     assert cli.main(["check", str(demo_scene_path()), "--scheme", "explicit"]) == 4
-    assert "375 particles × 12 kB, explicit" in capsys.readouterr().err
+    assert "585 particles at the end of the cut × 12 kB, explicit" in capsys.readouterr().err
     monkeypatch.setattr(preflight, "available_memory", lambda: 0.32e9)
     assert cli.main(["check", str(demo_scene_path())]) == 0
-    assert "memory: about 0.31 GB (0.3 GB available)" in capsys.readouterr().out
+    assert "memory: about 0.32 GB (0.3 GB available)" in capsys.readouterr().out

@@ -11,7 +11,9 @@ stable step of the refined cut, not of the initial mesh, which is 2-4x longer), 
 growth and cost per step and per remesh; ``plan`` measures what the nominal costs assume. The
 memory model, ``BYTES_PER_PARTICLE`` above a ``BASE_BYTES`` = 300 MB of libraries, is the measured
 peak above the libraries of a few steps: implicit 32 kB per particle (0.30 and 1.02 GB on 9 480
-and 37 804 particles; the sparse factorization dominates), explicit 12 kB (0.42 GB on 37 804).
+and 37 804 particles; the sparse factorization dominates), explicit 12 kB (0.42 GB on 37 804),
+taken at the particles the run model predicts at the end of the travel (the cut refines the chip
+to h_min, the peak is at the end).
 Units: mm, s, bytes.
 """
 
@@ -102,18 +104,20 @@ def estimate(scene: Scene, scheme: str | None = None) -> Estimate:
     docstring). The explicit step is the stable step of the refined cut, capped by that of the
     initial mesh (:func:`~pfem_skfem.integrators.stable_time_step` with the scene's cfl, rule and
     mass scaling). Raises :class:`OutOfMemory` before building a cloud that would not fit."""
-    from .run_model import nominal_calibration, predict
+    from .run_model import nominal_calibration, particles_at, predict
 
     sc = scene.data
     scheme = scheme or sc["scheme"]["name"]
     n = particle_count(scene)
+    n_end = round(particles_at(scene, n, sc["cut"]["travel_mm"]))
     per = BYTES_PER_PARTICLE[scheme]
-    memory = BASE_BYTES + per * n
+    memory = BASE_BYTES + per * n_end
     avail = available_memory()
     if avail is not None and memory > avail:
-        raise OutOfMemory(f"the workpiece needs about {memory / 1e9:.1f} GB ({n} particles × "
-                          f"{per / 1e3:.0f} kB, {scheme}) but {avail / 1e9:.1f} GB are available: "
-                          f"make [workpiece] length_mm/height_mm smaller or [mesh] spacing_*_mm larger")
+        raise OutOfMemory(f"the workpiece needs about {memory / 1e9:.1f} GB ({n_end} particles at the end "
+                          f"of the cut × {per / 1e3:.0f} kB, {scheme}) but {avail / 1e9:.1f} GB are "
+                          f"available: make [workpiece] length_mm/height_mm or [cut] travel_mm smaller, "
+                          f"or [mesh] spacing_*_mm or h_min_mm larger")
     if scheme == "explicit":
         from ..fem import Problem
         from ..integrators import stable_time_step

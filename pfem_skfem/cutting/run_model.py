@@ -43,7 +43,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-__all__ = ["Calibration", "Prediction", "predict", "nominal_calibration", "K_DT", "A_GROWTH",
+__all__ = ["Calibration", "Prediction", "predict", "nominal_calibration", "particles_at", "K_DT", "A_GROWTH",
            "B_GROWTH", "P_IMPLICIT", "NOMINAL_S_PER_PARTICLE_STEP", "NOMINAL_S_PER_PARTICLE_REMESH"]
 
 K_DT = 0.69
@@ -86,11 +86,19 @@ class Prediction:
     cpu_s_remeshing: float = 0.0   #: their share of cpu_s
 
 
+def particles_at(scene, n0: float, travel_mm: float) -> float:
+    """Particles of the cut after ``travel_mm`` of travel from ``n0`` at the start, N₀ + A d/h_min²
+    (B + s) (module docstring)."""
+    sc = scene.data
+    h = sc["mesh"]["h_min_mm"]
+    return n0 + A_GROWTH * sc["cut"]["depth_mm"] / (h * h) * (B_GROWTH + travel_mm)
+
+
 def predict(scene, cal: Calibration) -> Prediction:
     """The whole run of ``cal.scheme`` on ``scene`` from its calibration (module docstring)."""
     sc = scene.data
     mat = scene.material()
-    h, d, T = sc["mesh"]["h_min_mm"], sc["cut"]["depth_mm"], sc["cut"]["travel_mm"]
+    h, T = sc["mesh"]["h_min_mm"], sc["cut"]["travel_mm"]
     if cal.scheme == "explicit":
         c = math.sqrt(mat.E / mat.density)                        # mm/s
         f = sc["explicit"]["mass_scaling"]
@@ -100,9 +108,8 @@ def predict(scene, cal: Calibration) -> Prediction:
         steps = math.ceil(sc["implicit"]["steps_per_mm"] * T * (1 - 1e-12))
         dt = 1.0 / (sc["implicit"]["steps_per_mm"] * scene.speed)
     steps = max(1, steps)
-    grow = A_GROWTH * d / (h * h)
-    n_mean = cal.particles + grow * (B_GROWTH + 0.5 * T)
-    n_end = cal.particles + grow * (B_GROWTH + T)
+    n_mean = particles_at(scene, cal.particles, 0.5 * T)   # N is linear in the travel
+    n_end = particles_at(scene, cal.particles, T)
     power = 1.0 if cal.scheme == "explicit" else P_IMPLICIT
     scale = (n_mean / cal.particles) ** power
     per_step = cal.cpu_s_per_step * scale
