@@ -92,3 +92,28 @@ def test_cheapest_within_the_tolerance_and_the_pareto_front(study, tmp_path):
     assert "- explicit: none of the measured cases" in text
     png = tmp_path / "out" / "figures" / "speed_accuracy_pareto.png"
     assert png.read_bytes()[:4] == b"\x89PNG" and math.isfinite(png.stat().st_size)
+
+
+def test_repeatability_of_the_same_cases_run_twice(study):
+    """Two runs of the same study: an unchanged case counts as the same forces; the largest change
+    of each force names its case; the CPU ratios are sorted now / before; pending and missing cases
+    are left out."""
+    sa = validation_scripts.load("speed_accuracy")
+    before = sa.read_rows(study)
+    now = [dict(r) for r in before]
+    for r in now:
+        if r["case"] == "aisi4340_10_implicit_steps_per_mm-1250.0":
+            r["Ff_N_per_mm"] *= 1.015           # +1.5 %
+            r["cpu_s"] *= 2.0
+        if r["case"] == "aisi4340_10_implicit_h_min_mm-0.004":
+            r["Fc_N_per_mm"] *= 0.99            # -1 %
+    now.append(dict(now[0], case="aisi4340_10_explicit_h_min_mm-0.002"))   # not in `before`
+    rep = {r["scheme"]: r for r in sa.repeatability(now, before)}
+    imp, exp = rep["implicit"], rep["explicit"]
+    assert (exp["cases"], exp["same"], exp["ratios"]) == (6, 6, [1.0] * 6)   # 5 levels + cfl 0.95
+    assert (imp["cases"], imp["same"]) == (7, 5)
+    assert imp["Fc_N_per_mm"] == (pytest.approx(-0.01, rel=1e-9), "aisi4340_10_implicit_h_min_mm-0.004")
+    assert imp["Ff_N_per_mm"] == (pytest.approx(0.015, rel=1e-9), "aisi4340_10_implicit_steps_per_mm-1250.0")
+    assert imp["ratios"] == [1.0] * 6 + [2.0]
+    lines = "\n".join(sa.repeatability_lines(list(rep.values()), "before.csv"))
+    assert "| implicit | 7 | 5 | -1.00 % (`aisi4340_10_implicit_h_min_mm-0.004`) | +1.50 % (" in lines

@@ -23,6 +23,7 @@ Usage::
 
     pfem-skfem study validation/studies/speed_accuracy_10.toml --order shortest   # hours; resumable
     python validation/speed_accuracy.py runs/speed_accuracy_10 [--tolerance 2] [--no-write]
+    python validation/speed_accuracy.py runs/speed_accuracy_10 --previous OLD/results.csv   # + repeatability
 """
 
 from __future__ import annotations
@@ -200,7 +201,55 @@ def figure(es: list[dict], path: Path) -> None:
     plt.close(fig)
 
 
-def page(es: list[dict], ref: dict, tol: float, source: str, counts: tuple[int, int] | None = None) -> str:
+def repeatability(now: list[dict], before: list[dict]) -> list[dict]:
+    """The same cases run twice (another revision, another load of the machine), per scheme: how
+    many give the same forces to 1e-6 (relative), the largest relative change of F_c and of F_f (and its
+    case), and the range of the CPU-time ratio now / before. A perturbation at the level of the
+    solver tolerance (an implicit predictor, a summation order) takes a PFEM cut to another
+    sequence of remeshed clouds: the force changes are the run-to-run noise of the method, the
+    CPU ratios that of the machine."""
+    old = {r["case"]: r for r in before if r.get("state") == "done"}
+    out = []
+    for scheme in ("explicit", "implicit"):
+        pairs = [(r, old[r["case"]]) for r in now if r.get("state") == "done" and r.get("scheme") == scheme
+                 and r["case"] in old]
+        if not pairs:
+            continue
+        row = {"scheme": scheme, "cases": len(pairs), "same": 0, "ratios": [],
+               "revisions": (sorted({str(a.get("revision") or "?")[:7] for a, _ in pairs}),
+                             sorted({str(b.get("revision") or "?")[:7] for _, b in pairs}))}
+        for key in ("Fc_N_per_mm", "Ff_N_per_mm"):
+            worst = max(pairs, key=lambda ab: abs(float(ab[0][key]) / float(ab[1][key]) - 1.0))
+            row[key] = (float(worst[0][key]) / float(worst[1][key]) - 1.0, worst[0]["case"])
+        row["same"] = sum(all(abs(float(a[k]) / float(b[k]) - 1.0) < 1e-6 for k in ("Fc_N_per_mm", "Ff_N_per_mm"))
+                          for a, b in pairs)
+        row["ratios"] = sorted(float(a["cpu_s"]) / float(b["cpu_s"]) for a, b in pairs if a.get("cpu_s") and b.get("cpu_s"))
+        out.append(row)
+    return out
+
+
+def repeatability_lines(rep: list[dict], source: str) -> list[str]:
+    P = ["## Repeatability: the same cases run twice", "",
+         f"Against `{source}`: the same study file run at other revisions and under another load of the "
+         "shared machine (`repeatability` in this script says what is compared).", "",
+         "| scheme | cases | same forces (1e-6) | largest F_c change | largest F_f change | CPU now / before: min, median, max | revisions now / before |",
+         "|---|---|---|---|---|---|---|"]
+    for r in rep:
+        q = r["ratios"]
+        med = q[len(q) // 2] if q else None
+        cpu = "–" if not q else f"{q[0]:.2f}, {med:.2f}, {q[-1]:.2f}"
+        rel = lambda v: f"{100 * v:+.2f} %" if abs(v) >= 1e-4 else f"{v:+.1e}"  # noqa: E731
+        P.append(f"| {r['scheme']} | {r['cases']} | {r['same']} | {rel(r['Fc_N_per_mm'][0])} "
+                 f"(`{r['Fc_N_per_mm'][1]}`) | {rel(r['Ff_N_per_mm'][0])} (`{r['Ff_N_per_mm'][1]}`) | "
+                 f"{cpu} | {', '.join(r['revisions'][0])} / {', '.join(r['revisions'][1])} |")
+    P += ["", "A force change here is the noise floor of a single run: an error below it is not resolved. A CPU "
+          "ratio away from 1 on a step that gives the same forces (the explicit scheme's) is the load "
+          "of the machine: the cost columns above are one measurement each.", ""]
+    return P
+
+
+def page(es: list[dict], ref: dict, tol: float, source: str, counts: tuple[int, int] | None = None,
+         repeat: list[str] | None = None) -> str:
     pct = lambda v: "–" if v is None else f"{100 * v:+.2f} %"  # noqa: E731
     num = lambda v, d=1: "–" if v is None or (isinstance(v, float) and not math.isfinite(v)) else f"{v:.{d}f}"  # noqa: E731
     P = ["# Speed against accuracy: the 10 m/s cut", "",
@@ -236,6 +285,8 @@ def page(es: list[dict], ref: dict, tol: float, source: str, counts: tuple[int, 
                  f"`{best['case']}` ({KNOBS[best['knob']][0]} = {best['value']}), F_c {pct(best['err_F_c'])}, "
                  f"F_f {pct(best['err_F_f'])}, {best['cpu_s_per_mm']:.0f} s of CPU per mm"))
     P += ["", "![Pareto](figures/speed_accuracy_pareto.png)", ""]
+    if repeat:
+        P += repeat
     return "\n".join(P) + "\n"
 
 
@@ -245,13 +296,18 @@ def main(argv=None) -> int:
     ap.add_argument("--tolerance", type=float, default=2.0, help="percent (default 2)")
     ap.add_argument("--out-dir", default=str(HERE / "results"))
     ap.add_argument("--no-write", action="store_true")
+    ap.add_argument("--previous", metavar="STUDY",
+                    help="the same study run before (folder or results.csv): adds the repeatability table")
     args = ap.parse_args(argv)
     rows = read_rows(args.study)
     cs = cases(rows)
     ref = references(cs)
     es = errors(cs, ref)
     counts = (sum(r.get("state") == "done" for r in rows), len(rows))
-    text = page(es, ref, args.tolerance / 100.0, args.study, counts)
+    repeat = (repeatability_lines(repeatability(rows, read_rows(args.previous)), args.previous)
+              if args.previous else None)
+    text = page(es, ref, args.tolerance / 100.0, args.study + (f" --previous {args.previous}" if args.previous else ""),
+                counts, repeat)
     if not args.no_write:
         out = Path(args.out_dir)
         figure(es, out / "figures" / "speed_accuracy_pareto.png")
