@@ -165,10 +165,31 @@ def page(rows: list[dict], tol: float, command: str) -> str:
             P.append(f"- {r['variant']} at {r['speed_m_s']:g} m/s (μ = {r['variant'].split('_')[1]} against the "
                      f"frictionless tool): F_c {pct(c['Fc_N_per_mm'])}, F_f {pct(c['Ff_N_per_mm'])}; this is the "
                      "error of a frictionless model of a cut with that friction, not a simplification of the "
-                     "paper's frictionless cut.")
+                     "paper's frictionless cut. The frictional work is not a heat source of the model (only "
+                     "the plastic work is, docs/physics.md), so its temperatures are those of a cut whose "
+                     "friction heats nothing.")
     P += ["", "Every switch is a scene key: `[physics]` `thermal`, `conduction`, `rate_dependent`, and "
           "`[tool]` `friction`."]
     return "\n".join(P) + "\n"
+
+
+def read_rows(path: Path) -> list[dict]:
+    """The rows of a ``--json`` output (a list of rows) or of a CSV written by :func:`write_csv`."""
+    if path.suffix != ".csv":
+        return json.loads(path.read_text())
+    rows = []
+    with open(path, newline="") as fh:
+        for r in csv.DictReader(fh):
+            row = {}
+            for k, v in r.items():
+                if k in ("variant", "scheme", "status"):
+                    row[k] = v
+                elif k == "steps":
+                    row[k] = int(v)
+                else:
+                    row[k] = float(v) if v not in ("", "None") else None
+            rows.append(row)
+    return rows
 
 
 def write_csv(rows: list[dict], path: Path) -> None:
@@ -190,12 +211,13 @@ def main(argv=None) -> int:
     ap.add_argument("--out", default="runs/physics_need")
     ap.add_argument("--json", action="store_true")
     ap.add_argument("--no-write", action="store_true")
-    ap.add_argument("--reread", metavar="JSON", help="the page again from the rows a --json run printed")
+    ap.add_argument("--reread", metavar="FILE",
+                    help="the page again from the rows of a --json run's output or of physics_need.csv")
     args = ap.parse_args(argv)
     speeds = args.speeds or ([10.0] if args.quick else [10.0, 27.0])
     travel = args.travel or (0.1 if args.quick else 0.4)
     if args.reread:
-        rows = json.loads(Path(args.reread).read_text())
+        rows = read_rows(Path(args.reread))
         speeds, travel = sorted({r["speed_m_s"] for r in rows}), rows[0]["travel_mm"]
     else:
         rows = run(speeds, travel, out=args.out, progress=not args.json,
