@@ -257,3 +257,17 @@ def test_the_mesh_error_bar_of_the_paper_mesh_goes_beside_its_value(tmp_path):
     assert pt.with_bar("181.6 (179.7)", bars, 13, "explicit", "Fc_N_per_mm") == "181.6 (179.7)"
     assert pt.with_bar("pending (179.7)", bars, 10, "explicit", "Fc_N_per_mm") == "pending (179.7)"
     assert pt.mesh_error_bars(tmp_path / "absent.csv") == {}
+
+
+def test_a_table3_run_that_models_self_contact_is_marked():
+    """A Table 3 row whose overrides turn on self-contact gets ‡ and the footnote; one without, neither."""
+    pt = _module()
+    row = {"state": "done", "wall_s": 3600.0, "cpu_s": 3500.0, "steps": 15000, "newton_per_step": 3.0,
+           "thermal_per_step": 2.0, "Fc_N_per_mm": 182.0, "Ff_N_per_mm": 61.0,
+           "overrides": "cut.travel_mm=1.0 output.plots=False physics.self_contact=True implicit.steps_per_mm=15000"}
+    marked = pt.table3_table([pt.Run("paper_table3", 15000, {"wall_h": 2.58}, row, None)])
+    assert marked[2].startswith("| 15000 ‡ | done | 1.000 (2.58) |")
+    assert "‡: with `[physics] self_contact = true`" in marked[-1]
+    plain = dict(row, overrides="cut.travel_mm=1.0 output.plots=False implicit.steps_per_mm=15000")
+    lines = pt.table3_table([pt.Run("paper_table3", 15000, {"wall_h": 2.58}, plain, None)])
+    assert lines[2].startswith("| 15000 | done |") and "‡" not in lines[-1]

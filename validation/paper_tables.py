@@ -393,16 +393,22 @@ def table5_forces(rs: list[Run], bars: dict | None = None) -> list[str]:
 def table3_table(rs: list[Run]) -> list[str]:
     lines = ["| steps | state | wall h (paper) | CPU h | ms/step | Newton / step (paper) | thermal / step (paper) | "
              "F_c N/mm | F_f N/mm |", "|---|---|---|---|---|---|---|---|---|"]
+    marked = False
     for r in rs:
+        sc = "physics.self_contact=True" in str(r.row.get("overrides") or "") if r.row else False
+        marked |= sc
         lines.append(
-            f"| {r.key} | {_state(r)} | {_cell(r, None if r.wall_s is None else r.wall_s / 3600, r.paper.get('wall_h'), '.3f', 'g')} | "
+            f"| {r.key}{' ‡' if sc else ''} | {_state(r)} | {_cell(r, None if r.wall_s is None else r.wall_s / 3600, r.paper.get('wall_h'), '.3f', 'g')} | "
             f"{_n(None if r.cpu_s is None else r.cpu_s / 3600, '.3f')} | {_n(r.ms_per_step, '.1f')} | "
             f"{_cell(r, r.get('newton_per_step'), PAPER_NEWTON_PER_STEP, '.2f', 'g')} | "
             f"{_cell(r, r.get('thermal_per_step'), PAPER_THERMAL_PER_STEP, '.2f', 'g')} | "
             f"{_n(r.get('Fc_N_per_mm'), '.1f')} | {_n(r.get('Ff_N_per_mm'), '.1f')} |")
     w, c, pw, n = totals(rs)
     lines += ["", f"Measured {n} of {len(TABLE3)} runs: {w:.2f} h of wall time, {c:.2f} h of CPU time "
-              f"(paper: {pw:.2f} h for the same runs, {sum(TABLE3.values()):.2f} h for all four)."]
+              f"(paper: {pw:.2f} h for the same runs, {sum(TABLE3.values()):.2f} h for all four)."
+              + (" ‡: with `[physics] self_contact = true`: without it the chip came within h_min of the uncut "
+                 "surface near the end of the 1 mm and the run stopped by name (`validation/studies/paper_table3.toml` "
+                 "says where and why the other runs are unaffected)." if marked else "")]
     return lines
 
 
@@ -823,7 +829,7 @@ def build(folders: list[Path], out: Path) -> str:
 
     # Table 6
     P += ["## Table 6: steady cutting and feed forces (N/mm), Table 4's runs (1 mm)", ""]
-    bars = mesh_error_bars()
+    bars = mesh_error_bars(out / "converged_reference.csv")
     with_bars = sorted({int(v) if v == int(v) else v for v, _, _ in bars})
     P += forces_table(all_runs["paper_table4"], lock_mixed, bars)
     P += ["", "Δ = |implicit − explicit| / implicit; the paper's Δ as printed (its 13 m/s ΔF_c, 0.33, "
