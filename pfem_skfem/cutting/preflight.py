@@ -22,6 +22,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
+from .run_model import nominal_calibration, particles_at, predict
 from .scene import Scene, SceneError
 from .scene_meaning import check_formulation, check_meaning, scene_warnings  # noqa: F401  (re-exported)
 
@@ -104,8 +105,6 @@ def estimate(scene: Scene, scheme: str | None = None) -> Estimate:
     docstring). The explicit step is the stable step of the refined cut, capped by that of the
     initial mesh (:func:`~pfem_skfem.integrators.stable_time_step` with the scene's cfl, rule and
     mass scaling). Raises :class:`OutOfMemory` before building a cloud that would not fit."""
-    from .run_model import nominal_calibration, particles_at, predict
-
     sc = scene.data
     scheme = scheme or sc["scheme"]["name"]
     n = particle_count(scene)
