@@ -17,13 +17,6 @@ HERE = Path(__file__).resolve().parent
 __all__ = ["mesh_error_bars", "with_bar"]
 
 
-def _float(v) -> float | None:
-    try:
-        return float(v)
-    except (TypeError, ValueError):
-        return None
-
-
 def mesh_error_bars(path: Path | None = None) -> dict[tuple[float, str, str], dict]:
     """The mesh error bar of the paper's mesh per (speed, scheme, output), relative, from
     ``validation/results/converged_reference.csv`` (issue 15 item 1; written by
@@ -35,12 +28,12 @@ def mesh_error_bars(path: Path | None = None) -> dict[tuple[float, str, str], di
         return out
     with open(path, newline="") as fh:
         for r in csv.DictReader(fh):
-            if r.get("paper_mesh") != "True" or r.get("state") != "done":
+            # converged_reference.py writes an empty cell for a number it has not got
+            if r.get("paper_mesh") != "True" or r.get("state") != "done" or not r.get("error_bar") \
+                    or not r.get("value") or float(r["value"]) == 0.0:
                 continue
-            value, bar = _float(r.get("value")), _float(r.get("error_bar"))
-            if value and bar is not None:
-                out[(float(r["speed_m_s"]), r["scheme"], r["output"])] = {"rel": abs(bar / value),
-                                                                         "study": r["study"]}
+            rel = abs(float(r["error_bar"]) / float(r["value"]))
+            out[(float(r["speed_m_s"]), r["scheme"], r["output"])] = {"rel": rel, "study": r["study"]}
     return out
 
 

@@ -28,6 +28,9 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 RESULTS = HERE / "results"
 README = HERE.parent / "README.md"
+sys.path.insert(0, str(HERE))
+from mesh_error_bar import mesh_error_bars  # noqa: E402
+
 BEGIN = "<!-- status:begin: written by `python validation/readme_status.py` from validation/results/ -->"
 END = "<!-- status:end -->"
 
@@ -57,9 +60,6 @@ def status_block() -> str:
              f"machine, {_f(e, 'ms_per_step'):.2f} / {_f(i, 'ms_per_step'):.0f} ms per step (paper: "
              f"{e['paper_wall_h']} / {i['paper_wall_h']} h); {_f(i, 'newton_per_step'):.1f} Newton "
              f"iterations per implicit step."]
-    sys.path.insert(0, str(HERE))
-    from mesh_error_bar import mesh_error_bars
-
     bars = mesh_error_bars(RESULTS / "converged_reference.csv")
     keys = [(10.0, s, o) for o in ("Fc_N_per_mm", "Ff_N_per_mm") for s in ("explicit", "implicit")]
     if all(k in bars for k in keys):
