@@ -50,11 +50,17 @@ def test_reduced_cut_schemes_agree(reduced):
 
 
 def test_reduced_cut_forms_a_chip(reduced):
+    """The chip of the window [0.1, 0.2] mm is 0.153 mm thick on the 10 m/s mesh study's finer
+    levels (validation/results/converged_reference.md); its coarsest level, this mesh, reads 4 %
+    less, so 6 % bounds it. The two schemes measured 0.156 / 0.157 mm (0.9 % apart)."""
     results, _ = reduced
-    for r in results["runs"].values():
+    thickness = {}
+    for scheme, r in results["runs"].items():
         assert r["chip"]["particles_lifted"] > 10
-        assert r["chip"]["thickness_mm"] is not None
-        assert r["chip"]["thickness_mm"] > r["chip"]["depth_of_cut_mm"]
+        thickness[scheme] = r["chip"]["thickness_mm"]
+        assert thickness[scheme] == pytest.approx(0.153, rel=0.06), scheme
+        assert r["chip"]["chip_ratio"] == pytest.approx(thickness[scheme] / 0.1, rel=1e-12)
+    assert thickness["explicit"] == pytest.approx(thickness["implicit"], rel=0.03)
 
 
 def test_reduced_cut_conserves_area_and_keeps_particles_out_of_the_tool(reduced):
@@ -273,16 +279,76 @@ def test_refinement_does_not_depend_on_the_heat_fraction(tmp_path):
     assert inserted[0.0] == inserted[0.9] > 0
 
 
-def test_chip_thickness_counts_the_leg_at_the_tool_only():
-    """A curled chip crosses the measuring band twice: a leg 0.12 mm thick at the tool and, past
-    the eye of the curl, its tip 0.3–0.4 mm out. Only the first leg counts; without a hole wider
-    than max_hole the whole extent does."""
+def _chip_band(origin, angle_deg, t, length, *, H=0.5, d=0.1, x_tip0=2.0, cut=(0.5, 1.0),
+               spacing=0.004, jitter=0.3, seed=0, flip=False):
+    """Particles of a straight chip leg of thickness ``t`` (mm) leaving ``origin`` at
+    ``angle_deg``: positions on a jittered grid, start positions that label the free face
+    η = 0 and the tool face η = 1 (linear across, as a stream function of uniform flow), cut
+    over the travel range ``cut``. ``flip`` puts the free face on the other side."""
+    rng = np.random.default_rng(seed)
+    e = np.array([np.cos(np.radians(angle_deg)), np.sin(np.radians(angle_deg))])
+    nrm = np.array([-e[1], e[0]])
+    s_, n_ = np.meshgrid(np.arange(0.0, length, spacing),
+                         np.linspace(0.0, t, int(round(t / spacing)) + 1))
+    s_ = s_.ravel() + jitter * spacing * rng.uniform(-1, 1, s_.size)
+    n_ = n_.ravel()
+    x = origin + s_[:, None] * e + n_[:, None] * nrm
+    eta = np.clip(n_ / t, 0.0, 1.0 - 1e-9)
+    if flip:
+        eta = 1.0 - 1e-9 - eta
+    cut_at = cut[0] + (cut[1] - cut[0]) * (s_ / length)
+    x0 = np.column_stack([x_tip0 - cut_at, H - eta * d])
+    return x, x0
+
+
+def test_chip_thickness_of_a_straight_leg_is_the_distance_between_its_faces():
+    """A leg 0.15 mm thick (chip ratio 1.5) leaving at 60°: the median of the face pairs is the
+    thickness; the jitter along the leg (0.3 of a spacing) biases a pair by (0.3 · 0.004)² /
+    (2 · 0.15) < 1e-5 mm, so 1 % holds with room. The measure does not depend on which face
+    layer defines the faces (0.1–0.25 of d)."""
     from pfem_skfem.cutting import chip_thickness
-    leg = np.linspace(0.0, 0.12, 25)          # particles every 0.005 mm across the leg
-    tip = np.linspace(0.30, 0.40, 21)
-    rng = np.random.default_rng(3)
-    gaps = rng.permutation(np.concatenate([leg, tip]))
-    assert chip_thickness(gaps, max_hole=0.05) == pytest.approx(0.12, abs=1e-15)
-    assert chip_thickness(gaps, max_hole=0.5) == pytest.approx(0.40, abs=1e-15)
-    with pytest.raises(ValueError):
-        chip_thickness(np.zeros(0), 0.05)
+    x, x0 = _chip_band(np.array([1.0, 0.56]), 60.0, 0.15, 0.4)
+    kw = dict(height=0.5, depth=0.1, x_tip0=2.0, cut_window=(0.5, 1.0))
+    got = chip_thickness(x, x0, **kw)
+    assert got["thickness_mm"] == pytest.approx(0.15, rel=0.01)
+    q25, q75 = got["quartiles_mm"]
+    assert q25 <= got["thickness_mm"] <= q75 and q75 - q25 < 0.01 * 0.15
+    for layer in (0.1, 0.25):
+        assert chip_thickness(x, x0, layer=layer, **kw)["thickness_mm"] == pytest.approx(
+            got["thickness_mm"], rel=0.01)
+
+
+def test_chip_thickness_of_a_curl_whose_eye_has_closed_is_one_leg():
+    """The failure of a measure across the tool or the mesh boundary: a curled chip lies back on
+    itself, free face on free face, with no boundary between the legs (the 1 mm cut at 10 m/s).
+    Two legs 0.15 mm thick, stacked: across them the chip is 0.30 mm of material, but every
+    free-face particle has its own tool face 0.15 mm away."""
+    from pfem_skfem.cutting import chip_thickness
+    leg_a, x0_a = _chip_band(np.array([1.0, 0.56]), 90.0, 0.15, 0.3, cut=(0.5, 1.0), flip=True)
+    leg_b, x0_b = _chip_band(np.array([0.85, 0.56]), 90.0, 0.15, 0.3, cut=(0.0, 0.5), seed=1)
+    # leg_a: tool face at x = 1.0, free face at 0.85; leg_b: free face at 0.85, tool face at 0.70
+    x, x0 = np.vstack([leg_a, leg_b]), np.vstack([x0_a, x0_b])
+    across = x[np.abs(x[:, 1] - 0.7) < 0.002, 0]
+    assert across.max() - across.min() == pytest.approx(0.30, abs=0.005)   # one body 0.3 across
+    for window in ((0.5, 1.0), (0.0, 1.0), (0.0, 0.5)):
+        got = chip_thickness(x, x0, height=0.5, depth=0.1, x_tip0=2.0, cut_window=window)
+        assert got["thickness_mm"] == pytest.approx(0.15, rel=0.01), window
+
+
+def test_chip_thickness_measures_only_the_chip_cut_in_the_window_and_out_of_the_shear_zone():
+    """A leg cut before the window (thinner, 0.10 mm) is left out; no free-face particle above
+    H + d/2 in the window gives None; the face layer is checked."""
+    from pfem_skfem.cutting import chip_thickness
+    a, x0a = _chip_band(np.array([1.0, 0.56]), 90.0, 0.15, 0.3, cut=(0.5, 1.0))
+    b, x0b = _chip_band(np.array([0.5, 0.56]), 90.0, 0.10, 0.3, cut=(0.1, 0.4))
+    x, x0 = np.vstack([a, b]), np.vstack([x0a, x0b])
+    kw = dict(height=0.5, depth=0.1, x_tip0=2.0)
+    assert chip_thickness(x, x0, cut_window=(0.5, 1.0), **kw)["thickness_mm"] == pytest.approx(
+        0.15, rel=0.01)
+    assert chip_thickness(x, x0, cut_window=(0.1, 0.4), **kw)["thickness_mm"] == pytest.approx(
+        0.10, rel=0.01)
+    low = x.copy()
+    low[:, 1] = 0.5 + 0.3 * 0.1       # every particle between H + d/4 and H + d/2: in the shear zone
+    assert chip_thickness(low, x0, cut_window=(0.0, 1.0), **kw) is None
+    with pytest.raises(ValueError, match="layer"):
+        chip_thickness(x, x0, cut_window=(0.5, 1.0), layer=0.5, **kw)

@@ -6,8 +6,10 @@ table, groups the finished cases by cutting speed and scheme, and for each outpu
 
 * ``F_c``, ``F_f``: the steady cutting and feed force (N/mm; the table's ``*_N_per_mm`` columns),
 * ``max temperature``: the running maximum of the temperature over the cut (K),
-* ``chip thickness``: the thickness of the chip at the end of the cut (mm; the ``chip`` block of
-  each case's ``run/summary.json``, which the study table does not hold)
+* ``chip thickness``: the thickness of the chip cut in the steady window, at the end of the cut
+  (mm; :func:`pfem_skfem.cutting.metrics.chip_thickness`, measured by the current code on the
+  case's last state, ``run/checkpoint.npz``, or else read from the ``chip`` block of its
+  ``run/summary.json``; the study table does not hold it)
 
 computes, with :mod:`richardson` (Celik et al. 2008), the observed order of convergence, the value
 extrapolated to h → 0 and the error bar of every level, above all of the paper's mesh (initial
@@ -24,7 +26,10 @@ What is computed from what:
   extrapolation of the fine ones;
 * the noise of a steady force is the drift of its window, |mean over the first half − mean over
   the second half| of the raw samples in ``run/forces.csv`` (largest over the levels used): a
-  difference between levels not larger than it is not resolved (``richardson(noise=...)``);
+  difference between levels not larger than it is not resolved (``richardson(noise=...)``); that
+  of the chip thickness is the standard error of its median, 1.253 σ / √n with σ = IQR / 1.349
+  over the n face pairs (the measure is a median along the chip), and its sensitivity to the
+  face layer (0.10, 0.15, 0.25 of the depth of cut) is printed beside it;
 * without a monotone convergence no extrapolation is claimed and the error bar is the spread of
   the levels (see :mod:`richardson`);
 * a level not finished (pending, running, failed) is listed with its state, and an output with
@@ -67,7 +72,10 @@ RESULTS = HERE / "results"
 #: (column, label, unit, has a window drift)
 OUTPUTS = (("Fc_N_per_mm", "F_c", "N/mm", True), ("Ff_N_per_mm", "F_f", "N/mm", True),
            ("max_temperature_K", "max temperature", "K", False),
-           ("chip_thickness_mm", "chip thickness", "mm", False))
+           ("chip_thickness_mm", "chip thickness", "mm", True))
+#: face layers (fractions of the depth of cut) whose chip thicknesses show the measure's
+#: sensitivity to it (pfem_skfem.cutting.metrics.FACE_LAYER is the one used)
+CHIP_LAYERS = (0.10, 0.15, 0.25)
 #: the paper's mesh (docs/physics.md §8): initial spacing in the cut layer and h_min (mm)
 PAPER_MESH = {"spacing_fine_mm": 0.025, "h_min_mm": 0.004}
 #: the paper's numbers per speed (m/s) and scheme: Table 6 forces (N/mm), field maxima (K)
@@ -157,12 +165,34 @@ def _enrich(folder: Path, row: dict) -> dict:
     window = ((summary.get("steady") or {}).get("window_mm") or override_window
               or scene.get("output", {}).get("steady_window_mm"))
     r["window_mm"] = list(window) if window else None
-    if r.get("chip_thickness_mm") is None:
-        r["chip_thickness_mm"] = _float((summary.get("chip") or {}).get("thickness_mm"))
     r["drift"] = _window_drift(case_dir / "run", window) if window else {}
+    chip_now = _chip_now(case_dir / "run") if r.get("state") == "done" else None
+    if chip_now:
+        r["chip_thickness_mm"] = chip_now["thickness_mm"]
+        r["drift"]["chip_thickness_mm"] = chip_now["standard_error"]
+        r["chip_layers"] = chip_now["layers"]
+    elif r.get("chip_thickness_mm") is None:
+        r["chip_thickness_mm"] = _float((summary.get("chip") or {}).get("thickness_mm"))
     r["paper_mesh"] = (_same(r.get("h_min_mm"), PAPER_MESH["h_min_mm"])
                        and _same(r.get("spacing_fine_mm"), PAPER_MESH["spacing_fine_mm"]))
     return r
+
+
+def _chip_now(run_dir: Path) -> dict | None:
+    """The chip thickness of a run's last state by the current measure, with the standard error
+    of its median and its value at each of :data:`CHIP_LAYERS`; None without a checkpoint."""
+    if not (run_dir / "checkpoint.npz").is_file() or not (run_dir / "scene.toml").is_file():
+        return None
+    from pfem_skfem.cutting.metrics import FACE_LAYER, chip_of_checkpoint
+
+    layers = {layer: chip_of_checkpoint(run_dir, layer=layer) for layer in CHIP_LAYERS}
+    c = layers.get(FACE_LAYER) or chip_of_checkpoint(run_dir)
+    if c["thickness_mm"] is None:
+        return None
+    q25, q75 = c["thickness_quartiles_mm"]
+    se = 1.253 * ((q75 - q25) / 1.349) / math.sqrt(c["thickness_pairs"])
+    return {"thickness_mm": c["thickness_mm"], "standard_error": se,
+            "layers": {layer: v["thickness_mm"] for layer, v in layers.items()}}
 
 
 def read_rows(folder: str | Path) -> list[dict]:
@@ -224,6 +254,8 @@ def analyse_group(rows: list[dict]) -> dict:
                               "case": r.get("case"), "state": r.get("state"), "value": value,
                               "paper_mesh": r["paper_mesh"],
                               "drift": r["drift"].get(column) if has_drift else None})
+            if column == "chip_thickness_mm" and r.get("state") == "done" and r.get("chip_layers"):
+                per_level[-1]["layers"] = r["chip_layers"]
         done = [lv for lv in per_level if lv["value"] is not None]
         h = np.array([lv["h_min_mm"] for lv in done])
         v = np.array([lv["value"] for lv in done])
@@ -338,7 +370,7 @@ def _detail_lines(groups) -> list[str]:
                           for h in hs)
         out += ["", f"**{label}** ({unit}) per level (h_min in mm): value ± error bar on the three "
                     "levels of the extrapolation; the order of each consecutive triple, finest first; "
-                    "the noise (window drift) used", "",
+                    "the noise used (forces: the window drift; chip: the standard error of its median)", "",
                 f"| scheme | {head} | triplet orders | noise |", "|---|" + "---|" * (len(hs) + 2)]
         for g in groups:
             o = g["outputs"][column]
@@ -354,7 +386,30 @@ def _detail_lines(groups) -> list[str]:
                                  else _num(lv["value"], 5))
             trip = ", ".join("–" if t is None else f"{t:.3g}" for t in o["triplet_orders"]) or "–"
             out.append(f"| {g['scheme']} | " + " | ".join(cells) + f" | {trip} | {_num(o['noise'], 2)} |")
+        if column == "chip_thickness_mm":
+            out += _layer_lines(groups, hs)
     return out
+
+
+def _layer_lines(groups, hs) -> list[str]:
+    """The chip thickness of every level with each face layer of :data:`CHIP_LAYERS`, and the
+    largest relative difference between them: what the choice of the layer moves."""
+    rows = []
+    for g in groups:
+        for lv in g["outputs"]["chip_thickness_mm"]["levels"]:
+            layers = lv.get("layers") or {}
+            vals = [layers.get(x) for x in CHIP_LAYERS]
+            if any(v is None for v in vals):
+                continue
+            spread = (max(vals) - min(vals)) / lv["value"]
+            rows.append(f"| {g['scheme']} | {lv['h_min_mm']:.3g} | "
+                        + " | ".join(f"{v:.4f}" for v in vals) + f" | {100 * spread:.2f} % |")
+    if not rows:
+        return []
+    head = " | ".join(f"layer {x:.2f} d" for x in CHIP_LAYERS)
+    return ["", "The chip thickness by the face layer that defines the chip's faces (fractions of "
+                "the depth of cut d; the measure uses 0.15), and the largest relative difference:", "",
+            f"| scheme | h_min | {head} | difference |", "|---|---|" + "---|" * (len(CHIP_LAYERS) + 1)] + rows
 
 
 def markdown(results: list[dict], argv: list[str]) -> str:

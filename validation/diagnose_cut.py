@@ -9,8 +9,9 @@ For every VTK frame of a run folder this prints, against the tool travel:
 * that split: *ahead* of the tool centre (primary shear zone and chip) and *at or behind* it
   (the tip, the flank and the machined surface, where a sharp frictionless tool dissipates
   nothing);
-* the chip thickness (distance from the tool across the chip leg at the tool, d/2 to 3d/2 above
-  the original surface; :func:`pfem_skfem.cutting.metrics.chip_thickness`) and the length of the rake
+* the width of the chip leg at the tool (distance from the tool across the leg, d/2 to 3d/2 above
+  the original surface; not the chip thickness, which frames cannot give: it needs the particles'
+  start positions, :func:`pfem_skfem.cutting.metrics.chip_thickness`) and the length of the rake
   face in contact (highest rake contact above the rake's tangent point);
 * the mean horizontal stress of the uncut layer 0.2–0.4 mm ahead of the tool, a measure of how far
   the tool's load reaches ahead of the shear zone;
@@ -43,12 +44,21 @@ def _frames(run_dir: Path):
     return sorted(items)
 
 
+def _leg_width(gaps: np.ndarray, max_hole: float) -> float:
+    """Width (mm) of the chip leg at the tool from the distances to the tool of the particles in
+    the band: the largest distance reached without a hole wider than ``max_hole``. Not the chip
+    thickness (:func:`pfem_skfem.cutting.metrics.chip_thickness`): it grows as the chip leans
+    away from the rake, and it reads the two legs of a curl whose eye has closed as one."""
+    g = np.sort(np.asarray(gaps, dtype=float))
+    holes = np.flatnonzero(np.diff(g) > max_hole)
+    return float(g[holes[0]] if holes.size else g[-1])
+
+
 def diagnose(run_dir: str | Path) -> list[dict]:
     """One dict of diagnostics per frame of ``run_dir`` (see the module docstring)."""
     import meshio
 
     from pfem_skfem.cutting import parse_scene
-    from pfem_skfem.cutting import chip_thickness
     from pfem_skfem.contact import Region
 
     run_dir = Path(run_dir)
@@ -86,8 +96,8 @@ def diagnose(run_dir: str | Path) -> list[dict]:
         Fc = float(np.mean(forces["Fc_N_per_mm"][window])) if window.any() else float("nan")
         Ff = float(np.mean(forces["Ff_N_per_mm"][window])) if window.any() else float("nan")
         band = (x[:, 1] > H + 0.5 * d) & (x[:, 1] < H + 1.5 * d)        # as cutting.metrics.chip()
-        thickness = (chip_thickness(tool.gap(x[band]), 2.0 * sc["mesh"]["spacing_fine_mm"])
-                     if band.any() else float("nan"))
+        width = (_leg_width(tool.gap(x[band]), 2.0 * sc["mesh"]["spacing_fine_mm"])
+                 if band.any() else float("nan"))
         touching = np.flatnonzero(np.abs(cf).sum(axis=1) > 0.0)
         rake_len = 0.0
         if touching.size:
@@ -103,7 +113,7 @@ def diagnose(run_dir: str | Path) -> list[dict]:
             "plastic_power_N_per_mm": float(power.sum() / V),
             "ahead_N_per_mm": float(power[ahead].sum() / V),
             "behind_N_per_mm": float(power[~ahead].sum() / V),
-            "chip_thickness_mm": thickness, "rake_contact_mm": rake_len,
+            "leg_width_mm": width, "rake_contact_mm": rake_len,
             "sxx_ahead_MPa": float(np.average(sxx[layer], weights=area[layer])) if layer.any() else float("nan"),
             "bulk_rms_velocity_m_s": float(np.sqrt(np.average(v2[bulk], weights=area[bulk])) / 1e3)
             if bulk.any() else float("nan"),
@@ -114,12 +124,12 @@ def diagnose(run_dir: str | Path) -> list[dict]:
 def table(rows: list[dict], title: str) -> str:
     lines = [f"{title}", "",
              "| travel mm | F_c N/mm | F_f N/mm | plastic power / V, N/mm | ahead of tool centre | at/behind it | "
-             "chip thickness mm | rake contact mm | σ_xx 0.2–0.4 mm ahead, MPa | bulk rms v, m/s |",
+             "chip leg width mm | rake contact mm | σ_xx 0.2–0.4 mm ahead, MPa | bulk rms v, m/s |",
              "|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         lines.append(f"| {r['travel_mm']:.2f} | {r['Fc_N_per_mm']:.0f} | {r['Ff_N_per_mm']:.0f} | "
                      f"{r['plastic_power_N_per_mm']:.0f} | "
-                     f"{r['ahead_N_per_mm']:.0f} | {r['behind_N_per_mm']:.0f} | {r['chip_thickness_mm']:.3f} | "
+                     f"{r['ahead_N_per_mm']:.0f} | {r['behind_N_per_mm']:.0f} | {r['leg_width_mm']:.3f} | "
                      f"{r['rake_contact_mm']:.3f} | {r['sxx_ahead_MPa']:.0f} | {r['bulk_rms_velocity_m_s']:.2f} |")
     return "\n".join(lines)
 

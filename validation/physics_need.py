@@ -192,6 +192,21 @@ def read_rows(path: Path) -> list[dict]:
     return rows
 
 
+def remeasure_chips(rows: list[dict], out: Path) -> int:
+    """Measure the chip thickness of every row whose run (``out/<speed>_<variant>``) left a
+    checkpoint again, by the current :func:`pfem_skfem.cutting.metrics.chip_thickness`, in place;
+    the number of rows measured."""
+    from pfem_skfem.cutting.metrics import chip_of_checkpoint
+
+    n = 0
+    for r in rows:
+        run_dir = out / f"{r['speed_m_s']:g}_{r['variant']}"
+        if (run_dir / "checkpoint.npz").is_file() and (run_dir / "scene.toml").is_file():
+            r["chip_thickness_mm"] = chip_of_checkpoint(run_dir)["thickness_mm"]
+            n += 1
+    return n
+
+
 def write_csv(rows: list[dict], path: Path) -> None:
     cols = ["speed_m_s", "variant", "scheme", "travel_mm", "status", "steps", "Fc_N_per_mm", "Ff_N_per_mm",
             "max_temperature_K", "chip_thickness_mm", "wall_s", "cpu_s"]
@@ -212,12 +227,15 @@ def main(argv=None) -> int:
     ap.add_argument("--json", action="store_true")
     ap.add_argument("--no-write", action="store_true")
     ap.add_argument("--reread", metavar="FILE",
-                    help="the page again from the rows of a --json run's output or of physics_need.csv")
+                    help="the page again from the rows of a --json run's output or of physics_need.csv; "
+                         "the chip thickness of a row whose run folder is under --out is measured "
+                         "again there by the current code (its checkpoint.npz)")
     args = ap.parse_args(argv)
     speeds = args.speeds or ([10.0] if args.quick else [10.0, 27.0])
     travel = args.travel or (0.1 if args.quick else 0.4)
     if args.reread:
         rows = read_rows(Path(args.reread))
+        remeasure_chips(rows, Path(args.out))
         speeds, travel = sorted({r["speed_m_s"] for r in rows}), rows[0]["travel_mm"]
     else:
         rows = run(speeds, travel, out=args.out, progress=not args.json,

@@ -248,8 +248,43 @@ def repeatability_lines(rep: list[dict], source: str) -> list[str]:
     return P
 
 
+def converged_lines(path: Path) -> list[str]:
+    """The converged references of the paper's cuts (``converged_reference.csv``, written by
+    ``converged_reference.py``): per speed, scheme and output, the value on the paper's mesh with
+    its error bar, how the levels converge, the observed order and the extrapolated value; [] if
+    the table is not there."""
+    try:
+        with open(path, newline="") as fh:
+            rows = [r for r in csv.DictReader(fh) if r.get("paper_mesh") == "True"]
+    except OSError:
+        return []
+    f = lambda v: float(v) if v not in (None, "") else None  # noqa: E731
+    labels = {"Fc_N_per_mm": "F_c", "Ff_N_per_mm": "F_f", "max_temperature_K": "T_max",
+              "chip_thickness_mm": "chip thickness"}
+    out = ["## Converged references of the paper's cuts", "",
+           "The yardstick of every comparison with the paper: on the paper's mesh (h_min 0.004 mm, "
+           "initial spacing 0.025 mm), each output with its mesh error bar from the mesh studies "
+           "`validation/studies/mesh_convergence_*.toml` (`python validation/converged_reference.py`; "
+           "every level, the travel and the window are in [converged_reference.md](converged_reference.md)). "
+           "Without a monotone convergence no extrapolation is claimed and the bar is the spread of "
+           "the finest three levels.", "",
+           "| speed (m/s) | scheme | output | paper's mesh ± error bar | convergence | order | "
+           "extrapolated | levels | paper |", "|---|---|---|---|---|---|---|---|---|"]
+    for r in sorted(rows, key=lambda r: (float(r["speed_m_s"]), r["scheme"], list(labels).index(r["output"])
+                                         if r["output"] in labels else 9)):
+        v, bar, order, ext = f(r["value"]), f(r["error_bar"]), f(r["order"]), f(r["extrapolated"])
+        digits = 4 if r["output"] == "chip_thickness_mm" else 1
+        cell = ("–" if v is None else f"{v:.{digits}f}" + ("" if bar is None else
+                f" ± {bar:.{digits}f} ({100 * bar / abs(v):.1f} %)"))
+        out.append(f"| {float(r['speed_m_s']):g} | {r['scheme']} | {labels.get(r['output'], r['output'])} "
+                   f"({r['unit']}) | {cell if r['state'] == 'done' else r['state']} | {r['convergence'] or '–'} | "
+                   f"{'–' if order is None else f'{order:.2f}'} | "
+                   f"{'–' if ext is None else f'{ext:.{digits}f}'} | {r['levels_done']} | {r['paper_value'] or '–'} |")
+    return out + [""]
+
+
 def page(es: list[dict], ref: dict, tol: float, source: str, counts: tuple[int, int] | None = None,
-         repeat: list[str] | None = None) -> str:
+         repeat: list[str] | None = None, converged: list[str] | None = None) -> str:
     pct = lambda v: "–" if v is None else f"{100 * v:+.2f} %"  # noqa: E731
     num = lambda v, d=1: "–" if v is None or (isinstance(v, float) and not math.isfinite(v)) else f"{v:.{d}f}"  # noqa: E731
     P = ["# Speed against accuracy: the 10 m/s cut", "",
@@ -260,7 +295,10 @@ def page(es: list[dict], ref: dict, tol: float, source: str, counts: tuple[int, 
          + (f" **{counts[0]} of the study's {counts[1]} cases are finished**; the others are not in the tables, and a "
             "reference from fewer than the five mesh levels is only as good as its coarse levels."
             if counts and counts[0] < counts[1] else ""), "",
-         "## Converged reference", "", "| scheme | output | reference (N/mm) | from | observed order | mesh levels |",
+         *(converged or []),
+         "## Converged reference of the trade study's cut", "",
+         "The Richardson extrapolation of the trade study's own mesh levels (the 0.4 mm cut): the "
+         "reference of every error below.", "", "| scheme | output | reference (N/mm) | from | observed order | mesh levels |",
          "|---|---|---|---|---|---|"]
     for (scheme, key), r in sorted(ref.items()):
         P.append(f"| {scheme} | {key} | {r['value']:.2f} | {r['method']} | {num(r['order'], 2)} | {r['levels']} |")
@@ -296,6 +334,9 @@ def main(argv=None) -> int:
     ap.add_argument("--tolerance", type=float, default=2.0, help="percent (default 2)")
     ap.add_argument("--out-dir", default=str(HERE / "results"))
     ap.add_argument("--no-write", action="store_true")
+    ap.add_argument("--converged", metavar="CSV", default=str(HERE / "results" / "converged_reference.csv"),
+                    help="the converged references of the paper's cuts (converged_reference.py's table; "
+                         "default %(default)s)")
     ap.add_argument("--previous", metavar="STUDY",
                     help="the same study run before (folder or results.csv): adds the repeatability table")
     args = ap.parse_args(argv)
@@ -307,7 +348,7 @@ def main(argv=None) -> int:
     repeat = (repeatability_lines(repeatability(rows, read_rows(args.previous)), args.previous)
               if args.previous else None)
     text = page(es, ref, args.tolerance / 100.0, args.study + (f" --previous {args.previous}" if args.previous else ""),
-                counts, repeat)
+                counts, repeat, converged_lines(Path(args.converged)))
     if not args.no_write:
         out = Path(args.out_dir)
         figure(es, out / "figures" / "speed_accuracy_pareto.png")
