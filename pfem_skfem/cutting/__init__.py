@@ -20,7 +20,7 @@ from .launch import resume_run, run_scene
 from .scene import Scene, SceneError, demo_scene_path, load_scene, parse_scene
 
 from .scene import SCHEMA
-from .metrics import chip_thickness
+from .chip import chip_thickness
 from .cli import main
 
 __all__ = [

@@ -8,7 +8,7 @@ inertia judged here is
     r = KE_chip / E_int,   KE_chip = ½ Σ_chip m_f |v|²,   E_int = W_tool − KE
 
 with m_f = f ρ dV₀/3 per vertex (the scaled lumped mass: the artificial inertia is what is
-judged), the chip the particles of :func:`~.metrics.chip_particles`, W_tool the tool's work so
+judged), the chip the particles of :func:`~.chip.chip_particles`, W_tool the tool's work so
 far and KE the kinetic energy of the whole workpiece, so that E_int is the internal energy
 (elastic and plastic work; with friction, frictional heat too) by the energy balance that the
 explicit scheme checks. Chip material moves with the tool (V) and up its rake face at
@@ -36,7 +36,7 @@ import numpy as np
 
 from ..fem import State, lumped_mass
 from ..integrators import NumericalFailure
-from .metrics import chip_particles
+from .chip import chip_particles
 
 __all__ = ["chip_kinetic_ratio", "check"]
 
