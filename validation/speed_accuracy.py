@@ -160,10 +160,17 @@ def pareto(es: list[dict], scheme: str) -> list[dict]:
     return sorted(front, key=lambda e: e["cpu_s_per_mm"])
 
 
-def cheapest_within(es: list[dict], scheme: str, tol: float):
-    """The cheapest case of ``scheme`` with |error| of F_c and F_f both ≤ tol, or None."""
-    ok = [e for e in es if e["scheme"] == scheme and not e.get("base") and e["err_F_c"] is not None
-          and e["err_F_f"] is not None and abs(e["err_F_c"]) <= tol and abs(e["err_F_f"]) <= tol]
+#: what a user would pick instead (issue 15): Kratos MPM's explicit cut, measured side by side on
+#: this machine, single-threaded, adiabatic, 816-3,264 points, s of CPU per mm of tool travel
+PEER_S_PER_MM = 34.0
+PEER = ("Kratos MPM's explicit cut, measured side by side on this machine single-threaded (issue 15: "
+        f"816–3,264 points, adiabatic), {PEER_S_PER_MM:g} s of CPU per mm")
+
+
+def cheapest_within(es: list[dict], scheme: str, tol: float, outputs=("F_c", "F_f")):
+    """The cheapest case of ``scheme`` with |error| ≤ tol for every output of ``outputs``, or None."""
+    ok = [e for e in es if e["scheme"] == scheme and not e.get("base")
+          and all(e[f"err_{o}"] is not None and abs(e[f"err_{o}"]) <= tol for o in outputs)]
     return min(ok, key=lambda e: e["cpu_s_per_mm"]) if ok else None
 
 
@@ -322,6 +329,15 @@ def page(es: list[dict], ref: dict, tol: float, source: str, counts: tuple[int, 
         P.append(f"- {scheme}: " + ("none of the measured cases" if best is None else
                  f"`{best['case']}` ({KNOBS[best['knob']][0]} = {best['value']}), F_c {pct(best['err_F_c'])}, "
                  f"F_f {pct(best['err_F_f'])}, {best['cpu_s_per_mm']:.0f} s of CPU per mm"))
+    P += ["", f"For one output alone (the other may be off by more than {100 * tol:g} %):", ""]
+    for outputs in (("F_c",), ("F_f",)):
+        for scheme in ("explicit", "implicit"):
+            best = cheapest_within(es, scheme, tol, outputs)
+            P.append(f"- {outputs[0]}, {scheme}: " + ("none of the measured cases" if best is None else
+                     f"`{best['case']}` ({KNOBS[best['knob']][0]} = {best['value']}), F_c {pct(best['err_F_c'])}, "
+                     f"F_f {pct(best['err_F_f'])}, {best['cpu_s_per_mm']:.0f} s of CPU per mm"
+                     + (f" ({best['cpu_s_per_mm'] / PEER_S_PER_MM:.1f}× the peer's {PEER_S_PER_MM:g} s/mm)")))
+    P += ["", f"The peer: {PEER}."]
     P += ["", "![Pareto](figures/speed_accuracy_pareto.png)", ""]
     if repeat:
         P += repeat
