@@ -106,8 +106,17 @@ class _SigintRun(CuttingRun):
         super()._advance()
 
 
+@pytest.fixture
+def ctrl_c():
+    """Ctrl-C raises KeyboardInterrupt, as at a terminal: a suite started in the background
+    (``nohup … &``) inherits SIGINT ignored, and Python then installs no handler for it."""
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    yield
+    signal.signal(signal.SIGINT, previous)
+
+
 @pytest.mark.parametrize("scheme", ["explicit", "implicit"])
-def test_ctrl_c_mid_interval_resumes_to_the_uninterrupted_run(tmp_path, straight, scheme):
+def test_ctrl_c_mid_interval_resumes_to_the_uninterrupted_run(tmp_path, straight, scheme, ctrl_c):
     out = tmp_path / "cut"
     run = _SigintRun(coarse_scene(scheme), out, progress=False)
     run.stop = MID_INTERVAL[scheme]
