@@ -21,9 +21,9 @@ __all__ = ["FACE_LAYER", "MIN_FACE_PAIRS", "chip_particles", "chip_thickness", "
 
 
 #: Fraction of the depth of cut, from each side, whose particles are the chip's two faces in
-#: :func:`chip_thickness`. Layers of 0.10, 0.15 and 0.25 give the same median within 1 % on the
-#: 10 and 27 m/s cuts at every mesh of the convergence studies but the coarsest (1.2–1.8 % there):
-#: validation/results/converged_reference.md prints them.
+#: :func:`chip_thickness`: thin enough that a face is one side of the chip, thick enough to hold
+#: particles on the coarsest meshes. validation/results/converged_reference.md gives the thickness
+#: of every level of the mesh studies with layers of 0.10, 0.15 and 0.25, i.e. what this choice moves.
 FACE_LAYER = 0.15
 
 #: Fewest free-face particles for a chip thickness: fewer is not a median of anything.
