@@ -466,12 +466,17 @@ def test_mesh_convergence_studies_refine_spacing_and_h_min_together_around_the_p
     from pfem_skfem.cutting.study_file import load_study
 
     here = ROOT / "validation" / "studies"
-    expect = {"mesh_convergence_10": (10, 1.0, [0.5, 1.0]), "mesh_convergence_27": (27, 0.5, [0.25, 0.5]),
-              "mesh_convergence_1": (1, 0.5, [0.25, 0.5])}
+    both = ("explicit", "implicit")
+    expect = {"mesh_convergence_10": (10, 1.0, [0.5, 1.0], both, True),
+              "mesh_convergence_27": (27, 0.5, [0.25, 0.5], both, True),
+              "mesh_convergence_1": (1, 0.5, [0.25, 0.5], both, True),
+              "mesh_convergence_1_isothermal": (1, 0.5, [0.25, 0.5], ("implicit",), False)}
     assert {p.stem for p in here.glob("mesh_convergence_*.toml")} == set(expect)
-    for stem, (speed, travel, window) in expect.items():
+    for stem, (speed, travel, window, schemes, thermal) in expect.items():
         study = load_study(here / f"{stem}.toml")
-        for scheme in ("explicit", "implicit"):
+        assert {c.scheme for c in study.cases} == set(schemes)
+        assert all(c.scene["physics"]["thermal"] is thermal for c in study.cases)
+        for scheme in schemes:
             cases = [c for c in study.cases if c.scheme == scheme]
             assert len(cases) >= 3, (stem, scheme)
             mesh = sorted((c.scene["mesh"]["h_min_mm"], c.scene["mesh"]["spacing_fine_mm"],
@@ -487,3 +492,22 @@ def test_mesh_convergence_studies_refine_spacing_and_h_min_together_around_the_p
                 assert c.scene["cut"]["speed_m_s"] == speed and c.scene["cut"]["travel_mm"] == travel
                 assert list(c.scene["output"]["steady_window_mm"]) == window
                 assert c.scene["implicit"]["steps_per_mm"] == 2500
+
+
+def test_a_mesh_study_of_another_model_is_its_own_section_and_never_the_papers_error_bar(tmp_path):
+    """converged_reference labels a study whose scenes switch physics off (here isothermal) by its
+    model, gives it no paper values, and mesh_error_bars ignores it: the paper's numbers get the
+    bar of the paper's model only."""
+    cr = _load_reference()
+    meb = validation_scripts.load("mesh_error_bar")
+    assert cr.model_of({}) == "paper"
+    assert cr.model_of({"physics": {"thermal": False}, "tool": {"friction": 0.3}}) == "isothermal, friction 0.3"
+    assert cr.model_of({"physics": {"conduction": False, "rate_dependent": False}}) == \
+        "adiabatic, rate-independent"
+    table = tmp_path / "converged_reference.csv"
+    cols = ["study", "speed_m_s", "scheme", "model", "output", "paper_mesh", "state", "value", "error_bar"]
+    rows = [["a", "1.0", "implicit", "paper", "Ff_N_per_mm", "True", "done", "50.0", "5.0"],
+            ["b", "1.0", "implicit", "isothermal", "Ff_N_per_mm", "True", "done", "50.0", "1.0"]]
+    table.write_text(",".join(cols) + "\n" + "\n".join(",".join(r) for r in rows) + "\n")
+    bars = meb.mesh_error_bars(table)
+    assert bars == {(1.0, "implicit", "Ff_N_per_mm"): {"rel": 0.1, "study": "a"}}

@@ -153,6 +153,7 @@ def _enrich(folder: Path, row: dict) -> dict:
     for key in _MESH_KEYS:
         if r.get(key) is None:
             r[key] = _float(scene.get("mesh", {}).get(key))
+    r["model"] = model_of(scene)
     if r.get("speed_m_s") is None:
         r["speed_m_s"] = _float(scene.get("cut", {}).get("speed_m_s"))
     if r.get("travel_mm") is None or r.get("state") != "done":
@@ -176,6 +177,23 @@ def _enrich(folder: Path, row: dict) -> dict:
     r["paper_mesh"] = (_same(r.get("h_min_mm"), PAPER_MESH["h_min_mm"])
                        and _same(r.get("spacing_fine_mm"), PAPER_MESH["spacing_fine_mm"]))
     return r
+
+
+def model_of(scene: dict) -> str:
+    """"paper" for the paper's model (heat with conduction, the rate term, a frictionless tool),
+    else the switches that differ (e.g. "isothermal"), from a case's scene.toml; a scene that
+    does not say is the paper's."""
+    ph, tool = scene.get("physics", {}), scene.get("tool", {})
+    parts = []
+    if ph.get("thermal", True) is False:
+        parts.append("isothermal")
+    elif ph.get("conduction", True) is False:
+        parts.append("adiabatic")
+    if ph.get("rate_dependent", True) is False:
+        parts.append("rate-independent")
+    if float(tool.get("friction", 0.0) or 0.0) > 0.0:
+        parts.append(f"friction {float(tool['friction']):g}")
+    return ", ".join(parts) or "paper"
 
 
 def _chip_now(run_dir: Path) -> dict | None:
@@ -301,18 +319,27 @@ def analyse(folder: str | Path) -> dict:
         speed = r.get("speed_m_s")
         if speed is None and len(speeds) == 1:
             speed = next(iter(speeds))      # a pending case of the study's one speed
-        groups.setdefault((speed, r.get("scheme")), []).append(r)
+        groups.setdefault((speed, r.get("scheme"), r.get("model", "paper")), []).append(r)
     out = []
-    for (speed, scheme), grp in sorted(groups.items(), key=lambda kv: (kv[0][0] or 0, str(kv[0][1]))):
+    for (speed, scheme, model), grp in sorted(groups.items(),
+                                              key=lambda kv: (kv[0][0] or 0, kv[0][2] != "paper",
+                                                              kv[0][2], str(kv[0][1]))):
         g = analyse_group(grp)
-        g["speed_m_s"], g["scheme"] = speed, scheme
+        g["speed_m_s"], g["scheme"], g["model"] = speed, scheme, model
         for column, o in g["outputs"].items():
-            o["paper_value"] = _paper(speed, scheme, column)
+            # the paper's numbers are of its model: beside another one they would read as its error
+            o["paper_value"] = _paper(speed, scheme, column) if model == "paper" else None
         out.append(g)
     return {"study": folder.name, "folder": str(folder), "groups": out}
 
 
 # --------------------------------------------------------------------------- tables
+
+def _who(g) -> str:
+    """The scheme of a group, with its model when it is not the paper's."""
+    model = g.get("model", "paper")
+    return g["scheme"] + ("" if model == "paper" else f" ({model})")
+
 
 def _num(x, digits=4):
     if x is None or (isinstance(x, float) and not math.isfinite(x)):
@@ -355,7 +382,7 @@ def _summary_lines(groups) -> list[str]:
                                                else "none claimed")
             lsq = "–" if ls is None else (f"{_num(ls['extrapolated'], 5)}, p = {ls['order']:.3g}"
                                           if ls["extrapolated"] is not None else ls["convergence"])
-            lines.append(f"| {o['label']} ({o['unit']}) | {g['scheme']} | {here} | {ext} | {_verdict(o)} "
+            lines.append(f"| {o['label']} ({o['unit']}) | {_who(g)} | {here} | {ext} | {_verdict(o)} "
                          f"| {lsq} | {_num(o['paper_value'])} |")
     return lines
 
@@ -385,7 +412,7 @@ def _detail_lines(groups) -> list[str]:
                     cells.append(_bar(lv["value"], lv["error_bar"]) if lv["error_bar"] is not None
                                  else _num(lv["value"], 5))
             trip = ", ".join("–" if t is None else f"{t:.3g}" for t in o["triplet_orders"]) or "–"
-            out.append(f"| {g['scheme']} | " + " | ".join(cells) + f" | {trip} | {_num(o['noise'], 2)} |")
+            out.append(f"| {_who(g)} | " + " | ".join(cells) + f" | {trip} | {_num(o['noise'], 2)} |")
         if column == "chip_thickness_mm":
             out += _layer_lines(groups, hs)
     return out
@@ -402,7 +429,7 @@ def _layer_lines(groups, hs) -> list[str]:
             if any(v is None for v in vals):
                 continue
             spread = (max(vals) - min(vals)) / lv["value"]
-            rows.append(f"| {g['scheme']} | {lv['h_min_mm']:.3g} | "
+            rows.append(f"| {_who(g)} | {lv['h_min_mm']:.3g} | "
                         + " | ".join(f"{v:.4f}" for v in vals) + f" | {100 * spread:.2f} % |")
     if not rows:
         return []
@@ -435,7 +462,10 @@ def markdown(results: list[dict], argv: list[str]) -> str:
         g0 = groups[0] if groups else {}
         window = g0.get("window_mm")
         speeds = sorted({g["speed_m_s"] for g in groups if g["speed_m_s"] is not None})
-        lines += ["", f"## {', '.join(f'{s:g}' for s in speeds) or '?'} m/s: study `{res['study']}`", "",
+        models = sorted({g.get("model", "paper") for g in groups} - {"paper"})
+        lines += ["", f"## {', '.join(f'{s:g}' for s in speeds) or '?'} m/s"
+                      + (f" ({'; '.join(models)}, not the paper's model)" if models else "")
+                      + f": study `{res['study']}`", "",
                   f"Travel {_num(g0.get('travel_mm'))} mm, steady window "
                   f"{'–' if not window else f'[{window[0]:g}, {window[1]:g}]'} mm.", ""]
         travel = g0.get("travel_mm")
@@ -450,7 +480,7 @@ def markdown(results: list[dict], argv: list[str]) -> str:
         for g in groups:
             for lv in g["levels"]:
                 state = lv["state"] + (f": {lv['cause']}" if lv.get("cause") else "")
-                lines.append(f"| {g['scheme']} | {_num(lv['h_min_mm'])} | {_num(lv['spacing_fine_mm'])} / "
+                lines.append(f"| {_who(g)} | {_num(lv['h_min_mm'])} | {_num(lv['spacing_fine_mm'])} / "
                              f"{_num(lv['spacing_coarse_mm'])} | {state} | {_num(lv['particles_end'], 6)} "
                              f"| {_num(lv['wall_s'])} |")
         notes = [n for g in groups for n in g["notes"]]
@@ -459,7 +489,7 @@ def markdown(results: list[dict], argv: list[str]) -> str:
     return "\n".join(lines) + "\n"
 
 
-CSV_COLUMNS = ("study", "speed_m_s", "scheme", "output", "unit", "h_min_mm", "spacing_fine_mm",
+CSV_COLUMNS = ("study", "speed_m_s", "scheme", "model", "output", "unit", "h_min_mm", "spacing_fine_mm",
                "paper_mesh", "case", "state", "value", "error_bar", "gci", "approx_rel_error",
                "window_drift", "convergence", "order", "extrapolated", "lsq_convergence", "lsq_order",
                "lsq_extrapolated", "lsq_error_bar", "levels_done", "paper_value")
@@ -475,6 +505,7 @@ def csv_rows(results: list[dict]) -> list[dict]:
                 for lv in o["levels"]:
                     out.append({
                         "study": res["study"], "speed_m_s": g["speed_m_s"], "scheme": g["scheme"],
+                        "model": g.get("model", "paper"),
                         "output": column, "unit": o["unit"], "h_min_mm": lv["h_min_mm"],
                         "spacing_fine_mm": lv["spacing_fine_mm"], "paper_mesh": lv["paper_mesh"],
                         "case": lv["case"], "state": lv["state"], "value": lv["value"],

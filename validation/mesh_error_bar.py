@@ -32,6 +32,8 @@ def mesh_error_bars(path: Path | None = None) -> dict[tuple[float, str, str], di
             if r.get("paper_mesh") != "True" or r.get("state") != "done" or not r.get("error_bar") \
                     or not r.get("value") or float(r["value"]) == 0.0:
                 continue
+            if r.get("model", "paper") != "paper":   # a mesh study of another model than the paper's
+                continue
             rel = abs(float(r["error_bar"]) / float(r["value"]))
             out[(float(r["speed_m_s"]), r["scheme"], r["output"])] = {"rel": rel, "study": r["study"]}
     return out

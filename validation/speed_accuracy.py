@@ -262,7 +262,8 @@ def converged_lines(path: Path) -> list[str]:
     the table is not there."""
     try:
         with open(path, newline="") as fh:
-            rows = [r for r in csv.DictReader(fh) if r.get("paper_mesh") == "True"]
+            rows = [r for r in csv.DictReader(fh) if r.get("paper_mesh") == "True"
+                    and r.get("model", "paper") == "paper"]
     except OSError:
         return []
     f = lambda v: float(v) if v not in (None, "") else None  # noqa: E731
