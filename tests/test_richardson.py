@@ -234,6 +234,19 @@ def test_least_squares_of_scattered_levels_widens_the_error_bar():
                   + res.residual_std - 1e-12)
 
 
+def test_least_squares_claims_no_limit_of_a_trend_linear_in_log_h():
+    """φ = a + b ln h (the 1 m/s feed force falls about this way, 65 → 47.5 N/mm over five levels)
+    is the p → 0 limit of φ₀ + C h^p with φ₀ → ∓∞: the fit must end at its lowest order and claim
+    no extrapolation, not print a φ₀ of thousands."""
+    h = _levels(0.002, [SQRT2] * 4)
+    res = rich.least_squares(h, 47.5 + 13.0 * np.log(h / 0.002))
+    assert res.extrapolated is None or not math.isfinite(res.extrapolated)
+    assert res.extrapolated is None and "reaches its bound" in res.message
+    # a genuine low order above the bound is still fitted
+    slow = rich.least_squares(h, 47.0 + 300.0 * h ** 0.5)
+    assert slow.convergence == "monotone" and abs(slow.order - 0.5) < 1e-6
+
+
 def test_least_squares_flags_oscillation_and_needs_four_levels():
     h = _levels(0.002, [SQRT2] * 3)
     assert rich.least_squares(h, [181.0, 183.0, 182.0, 184.0]).convergence == "oscillatory"

@@ -410,7 +410,7 @@ def _result(h, phi, ratios, eps, p, ext, fs, method, triplets, iterations, messa
 
 
 def least_squares(h, values, *, safety_factor: float = SAFETY_FACTOR, noise: float = 0.0,
-                  p_max: float = 10.0) -> Richardson:
+                  p_min: float = 0.05, p_max: float = 10.0) -> Richardson:
     """Least-squares fit of :math:`\\phi_0 + C h^p` to four or more levels (Eça & Hoekstra 2014).
 
     The fit minimizes :math:`\\sum_i (\\phi_i - \\phi_0 - C h_i^p)^2`: for each p the best
@@ -419,14 +419,16 @@ def least_squares(h, values, *, safety_factor: float = SAFETY_FACTOR, noise: flo
     :func:`scipy.optimize.least_squares`. The error bar of level i is
     :math:`F_s |\\phi_0 - \\phi_i| + \\sigma + |\\phi_i - \\phi_{fit,i}|` with σ the standard deviation
     of the residuals (n − 3 degrees of freedom); the same flags as :func:`richardson` apply (over all
-    levels), and a fit whose order reaches the bounds (0 or ``p_max``) claims no extrapolation.
+    levels), and a fit whose order reaches the bounds (``p_min`` or ``p_max``) claims no
+    extrapolation: as p → 0, φ₀ + C h^p tends to a line in ln h with φ₀ and C of opposite infinite
+    signs, a fit of any trend that is not a power law, whose φ₀ is not a limit.
 
     Parameters
     ----------
     h, values, safety_factor, noise
         As in :func:`richardson`; at least four levels.
-    p_max : float, optional
-        Largest order searched.
+    p_min, p_max : float, optional
+        Smallest and largest order searched.
 
     Returns
     -------
@@ -447,7 +449,7 @@ def least_squares(h, values, *, safety_factor: float = SAFETY_FACTOR, noise: flo
         coef, *_ = np.linalg.lstsq(a, phi, rcond=None)
         return coef, float(np.sum((a @ coef - phi) ** 2))
 
-    grid = np.linspace(0.05, p_max, 200)
+    grid = np.linspace(p_min, p_max, 200)
     ss = [linear(p)[1] for p in grid]
     k = int(np.argmin(ss))
     lo, hi = grid[max(k - 1, 0)], grid[min(k + 1, grid.size - 1)]
@@ -455,16 +457,16 @@ def least_squares(h, values, *, safety_factor: float = SAFETY_FACTOR, noise: flo
                          options={"xatol": 1e-10}).x
     (f0, c), _ = linear(p0)
     fit = _lsq(lambda z: z[0] + z[1] * x ** z[2] - phi, [f0, c, p0],
-               bounds=([-np.inf, -np.inf, 1e-6], [np.inf, np.inf, p_max]),
+               bounds=([-np.inf, -np.inf, p_min], [np.inf, np.inf, p_max]),
                x_scale=[max(abs(f0), 1.0), max(abs(c), 1e-300), 1.0], xtol=1e-15, ftol=1e-15, gtol=1e-15)
     f0, c, p = (float(v) for v in fit.x)
     resid = f0 + c * x ** p - phi
     dof = h.size - 3
     sigma = float(math.sqrt(np.sum(resid ** 2) / dof))
-    if p <= 1e-3 or p >= p_max * (1 - 1e-6):
+    if p <= p_min * (1 + 1e-6) or p >= p_max * (1 - 1e-6):
         return _no_extrapolation(
             h, phi, ratios, eps, "divergent",
-            f"the least-squares order reaches its bound (p = {p:.3g}, allowed (0, {p_max:g})): no "
+            f"the least-squares order reaches its bound (p = {p:.3g}, allowed ({p_min:g}, {p_max:g})): no "
             f"power law of h fits; no extrapolation claimed, the spread is the error bar",
             safety_factor, "least_squares", triplets)
     res = _result(h, phi, ratios, eps, p, f0, safety_factor, "least_squares", triplets, 0,
