@@ -37,6 +37,11 @@ def test_the_run_model_from_a_calibration():
     assert predict(scene, Calibration("explicit", 300, 400, 1e-3, 0.5 * dt, 0.5)).dt_s == 0.5 * dt
     sc["explicit"]["mass_scaling"] = 100.0
     assert predict(scene, cal).dt_s == pytest.approx(10 * dt, rel=1e-12)
+    # the wall time is the CPU time at the calibration's wall/CPU; a nominal calibration's is 1
+    base = predict(scene, cal)
+    assert base.wall_s == pytest.approx(base.cpu_s, rel=1e-15)
+    loaded = predict(scene, Calibration("explicit", 300, 400, 1e-3, 1.0, 0.5, wall_per_cpu=1.6))
+    assert loaded.cpu_s == base.cpu_s and loaded.wall_s == pytest.approx(1.6 * base.cpu_s, rel=1e-15)
     imp = predict(scene, Calibration("implicit", 8, 400, 0.05, 1.0, 0.5))
     assert imp.steps == math.ceil(sc["implicit"]["steps_per_mm"] * T)
     assert imp.cpu_s == pytest.approx(imp.steps * 0.05 * (imp.particles_mean / 400) ** P_IMPLICIT)
@@ -49,7 +54,11 @@ def test_plan_command_calibrates_both_schemes_and_recommends_one(capsys):
         cal, pred = out["schemes"][scheme]["calibration"], out["schemes"][scheme]["prediction"]
         assert cal["steps"] > 0 and cal["cpu_s_per_step"] > 0 and pred["cpu_s"] > 0
         assert cal["remeshes"] >= 1 and cal["cpu_s_per_remesh"] > 0 and 0 < pred["cpu_s_remeshing"] < pred["cpu_s"]
-    e, i = (out["schemes"][s]["prediction"]["cpu_s"] for s in ("explicit", "implicit"))
+    for scheme in ("explicit", "implicit"):
+        cal, pred = out["schemes"][scheme]["calibration"], out["schemes"][scheme]["prediction"]
+        assert cal["wall_per_cpu"] >= 1.0
+        assert pred["wall_s"] == pytest.approx(pred["cpu_s"] * cal["wall_per_cpu"], rel=1e-12)
+    e, i = (out["schemes"][s]["prediction"]["wall_s"] for s in ("explicit", "implicit"))
     ratio = max(e, i) / min(e, i)
     assert out["recommended"] == ("either" if ratio <= 1.25 else ("explicit" if e < i else "implicit"))
     assert main(["plan", str(demo_scene_path()), "--tolerance", "0"]) == 2
@@ -79,6 +88,9 @@ def test_plan_unseen_quick_predicts_its_own_runs(tmp_path):
         else:
             assert 1.0 <= int(r["steps_predicted"]) / int(r["steps"]) < 1.25
         assert float(r["cpu_s_predicted"]) > 0.0 and float(r["cpu_s"]) > 0.0
+        assert float(r["wall_s"]) >= 0.9 * float(r["cpu_s"]) and float(r["wall_s_predicted"]) > 0.0
     # the page counts what it shows: a row 30 % off is outside the bound, one 10 % off inside
-    fake = [dict(rows[0], error=0.3), dict(rows[1], error=-0.1)]
-    assert "1 of 2 predictions within 25 %" in pu.page(fake)
+    fake = [dict(rows[0], error=0.3, wall_error=0.1), dict(rows[1], error=-0.1, wall_error=-0.4)]
+    text = pu.page(fake)
+    assert "1 of 2 predictions within 25 % of the measured CPU time" in text
+    assert "1 of 2 predictions within 25 % of the measured wall time" in text

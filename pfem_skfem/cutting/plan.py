@@ -4,7 +4,8 @@ Two short calibration segments on the scene itself, one per scheme, measure what
 pays per step and per remesh on the scene's initial cloud; the run model of
 :mod:`~pfem_skfem.cutting.run_model` (how a cut grows: steps, particles, cost per step and per
 remesh, with where its constants come from) turns them into the CPU time of the whole run (issue
-15 item 4).
+15 item 4), and the wall time is that CPU time at the calibration's own ratio of wall to CPU time
+(a single-threaded run on a loaded machine waits for its core).
 
 The step and the remesh costs are medians (of three chunks of the segment, of the timed remeshes),
 after an untimed warm-up step and remesh: a kernel compiled inside the segment (on a fresh
@@ -15,7 +16,7 @@ remesh interval is a few hundred explicit steps, against thousands in the refine
 multiplied by every step of the run: 1.5-2.5x too much explicit CPU time on the paper's Table 5
 runs (``validation/results/plan_check.md``).
 
-The recommendation is the scheme predicted faster; where the two are within 25 % of each other,
+The recommendation is the scheme predicted faster in wall time; where the two are within 25 % of each other,
 either. Settings that keep the forces within a tolerance come from the measured trade study
 (``validation/results/speed_accuracy.csv``) when it exists; until then the plan says so.
 """
@@ -64,6 +65,7 @@ def calibrate(scene: Scene, scheme: str, steps: int | None = None) -> Calibratio
         # e.g. at the first tool contact, compiles inside one chunk only)
         chunks = min(n, 3)
         t0, chunk_cost, done = run.state.t, [], 0
+        wall0, cpu0 = time.perf_counter(), time.process_time()
         for k in range(chunks):
             m = (n * (k + 1)) // chunks - done
             c0, r0 = time.process_time(), sum(remesh_cpu)
@@ -71,11 +73,12 @@ def calibrate(scene: Scene, scheme: str, steps: int | None = None) -> Calibratio
                 run._step()
             chunk_cost.append((time.process_time() - c0 - (sum(remesh_cpu) - r0)) / m)
             done += m
+        wall_per_cpu = (time.perf_counter() - wall0) / max(time.process_time() - cpu0, 1e-9)
         particles, dt = run.state.x.shape[0], (run.state.t - t0) / n
         run._remesh()                      # one more, so that a remesh is always timed
     return Calibration(scheme, n, particles, float(sorted(chunk_cost)[len(chunk_cost) // 2]), dt,
                        time.process_time() - cpu_all, float(sorted(remesh_cpu)[len(remesh_cpu) // 2]),
-                       len(remesh_cpu))
+                       len(remesh_cpu), max(wall_per_cpu, 1.0))
 
 
 def plan(scene: Scene, *, schemes=("explicit", "implicit"), tolerance: float = 2.0,
@@ -98,7 +101,7 @@ def plan(scene: Scene, *, schemes=("explicit", "implicit"), tolerance: float = 2
             continue
         pred = predict(scene, cal)
         out["schemes"][scheme] = {"calibration": asdict(cal), "prediction": asdict(pred)}
-    runs = {s: v["prediction"]["cpu_s"] for s, v in out["schemes"].items() if "prediction" in v}
+    runs = {s: v["prediction"]["wall_s"] for s, v in out["schemes"].items() if "prediction" in v}
     if len(runs) == 2:
         fast, slow = sorted(runs, key=runs.get)
         ratio = runs[slow] / runs[fast]
@@ -135,7 +138,8 @@ def describe(result: dict) -> str:
                      f"({c['cpu_s']:.1f} s)")
         lines.append(f"  {'':9s} predicted {p['steps']} steps of {p['dt_s']:.3g} s, {p['particles_mean']:.0f} "
                      f"particles on average ({p['particles_end']:.0f} at the end), {1e3 * p['cpu_s_per_step']:.3g} "
-                     f"ms/step and {p['remeshes']} remeshes: {_duration(p['cpu_s'])} of CPU")
+                     f"ms/step and {p['remeshes']} remeshes: {_duration(p['wall_s'])} of wall time, "
+                     f"{_duration(p['cpu_s'])} of CPU (wall/CPU {c['wall_per_cpu']:.2f} in the calibration)")
     lines.append(f"recommended: {result['recommended']} ({result['why']})")
     s = result["settings"]
     lines.append("settings: " + (s if isinstance(s, str) else

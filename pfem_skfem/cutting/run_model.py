@@ -69,6 +69,9 @@ class Calibration:
     cpu_s: float            #: CPU time of the whole segment, the warm-up step included (s)
     cpu_s_per_remesh: float = 0.0  #: CPU time of one remesh with its mesh objects: median (s)
     remeshes: int = 0       #: remeshes timed (those of the segment and one at its end)
+    #: wall over CPU time of the timed segment: what the machine's load and the run's waits add
+    #: to its CPU time (1 for a nominal calibration: an idle machine)
+    wall_per_cpu: float = 1.0
 
 
 @dataclass(frozen=True)
@@ -84,6 +87,7 @@ class Prediction:
     cpu_s: float            #: the whole run, one single-threaded process
     remeshes: int = 0       #: remeshes of the run (travel / every_mm)
     cpu_s_remeshing: float = 0.0   #: their share of cpu_s
+    wall_s: float = 0.0     #: the whole run's wall time: cpu_s at the calibration's wall/CPU
 
 
 def particles_at(scene, n0: float, travel_mm: float) -> float:
@@ -115,8 +119,9 @@ def predict(scene, cal: Calibration) -> Prediction:
     per_step = cal.cpu_s_per_step * scale
     remeshes = math.ceil(T / sc["remesh"]["every_mm"] * (1 - 1e-12))
     remeshing = remeshes * cal.cpu_s_per_remesh * scale
-    return Prediction(cal.scheme, int(steps), dt, n_mean, n_end, per_step, steps * per_step + remeshing,
-                      remeshes, remeshing)
+    cpu = steps * per_step + remeshing
+    return Prediction(cal.scheme, int(steps), dt, n_mean, n_end, per_step, cpu, remeshes, remeshing,
+                      cpu * cal.wall_per_cpu)
 
 
 def nominal_calibration(scheme: str, particles: int, dt_s: float) -> Calibration:
