@@ -50,7 +50,7 @@ def chip_thickness(x: np.ndarray, x0: np.ndarray, *, height: float, depth: float
     the median of the pairs. No hole size or band enters: a curled chip whose eye has closed
     (its free face touching itself) still has its tool face one thickness away from every
     free-face particle, whereas a measure along the tool or across the mesh boundary reads the
-    two legs as one (the 1 mm cut at 10 m/s: 0.26 or 0.55 mm by mesh, against 0.15 mm).
+    two legs as one (as the band measure this replaced did at the end of the 1 mm cut at 10 m/s).
 
     Only the chip cut while the tool travelled ``cut_window`` (mm; the steady window) is
     measured, and only where it has left the primary shear zone (y > H + d/2); the tool-face

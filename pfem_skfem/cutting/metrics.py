@@ -1,4 +1,6 @@
-"""What a run measures: steady forces, running maxima, and the summary that holds them (the chip: :mod:`.chip`).
+"""What a run measures: steady forces, running maxima, and the summary that holds them.
+
+The chip's measures are those of :mod:`.chip`.
 
 Units: mm, s, N per mm of thickness, MPa, K, 1/s.
 """

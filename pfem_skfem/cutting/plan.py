@@ -16,8 +16,8 @@ remesh interval is a few hundred explicit steps, against thousands in the refine
 multiplied by every step of the run: 1.5-2.5x too much explicit CPU time on the paper's Table 5
 runs (``validation/results/plan_check.md``).
 
-The recommendation is the scheme predicted faster in wall time; where the two are within 25 % of each other,
-either. Settings that keep the forces within a tolerance come from the measured trade study
+The recommendation is the scheme predicted faster in wall time; where the two are within 25 % of
+each other, either. Settings that keep the forces within a tolerance come from the measured trade study
 (``validation/results/speed_accuracy.csv``) when it exists; until then the plan says so.
 """
 
