@@ -203,14 +203,14 @@ def _chip_now(run_dir: Path) -> dict | None:
         return None
     from pfem_skfem.cutting.chip import FACE_LAYER, chip_of_checkpoint
 
-    layers = {layer: chip_of_checkpoint(run_dir, layer=layer) for layer in CHIP_LAYERS}
-    c = layers.get(FACE_LAYER) or chip_of_checkpoint(run_dir)
+    layers = {layer: chip_of_checkpoint(run_dir, layer=layer) for layer in {*CHIP_LAYERS, FACE_LAYER}}
+    c = layers[FACE_LAYER]
     if c["thickness_mm"] is None:
         return None
     q25, q75 = c["thickness_quartiles_mm"]
     se = 1.253 * ((q75 - q25) / 1.349) / math.sqrt(c["thickness_pairs"])
     return {"thickness_mm": c["thickness_mm"], "standard_error": se,
-            "layers": {layer: v["thickness_mm"] for layer, v in layers.items()}}
+            "layers": {layer: layers[layer]["thickness_mm"] for layer in CHIP_LAYERS}}
 
 
 def read_rows(folder: str | Path) -> list[dict]:

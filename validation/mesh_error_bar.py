@@ -14,29 +14,40 @@ from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
 
-__all__ = ["mesh_error_bars", "with_bar"]
+__all__ = ["paper_mesh_rows", "mesh_error_bars", "with_bar"]
+
+
+#: the columns of converged_reference.csv read as numbers (an empty cell is None)
+_NUMBERS = ("speed_m_s", "value", "error_bar", "order", "extrapolated", "paper_value")
+
+
+def paper_mesh_rows(path: Path | None = None) -> list[dict]:
+    """The rows of ``validation/results/converged_reference.csv`` (written by
+    ``converged_reference.py``) on the paper's mesh and of the paper's model, with the columns of
+    :data:`_NUMBERS` as floats (None where the script wrote an empty cell: a number it has not
+    got); [] without the table. A mesh study of another model (e.g. isothermal) is left out: its
+    bars are not those of the paper's numbers."""
+    path = path or HERE / "results" / "converged_reference.csv"
+    if not path.is_file():
+        return []
+    rows = []
+    with open(path, newline="") as fh:
+        for r in csv.DictReader(fh):
+            if r.get("paper_mesh") != "True" or r.get("model", "paper") != "paper":
+                continue
+            rows.append({k: (float(v) if v not in (None, "") else None) if k in _NUMBERS else v
+                         for k, v in r.items()})
+    return rows
 
 
 def mesh_error_bars(path: Path | None = None) -> dict[tuple[float, str, str], dict]:
     """The mesh error bar of the paper's mesh per (speed, scheme, output), relative, from
-    ``validation/results/converged_reference.csv`` (issue 15 item 1; written by
-    ``converged_reference.py``): ``{"rel": error bar / value, "study": name of the mesh study}``. Speeds
-    without a mesh study are absent."""
-    path = path or HERE / "results" / "converged_reference.csv"
-    out: dict = {}
-    if not path.is_file():
-        return out
-    with open(path, newline="") as fh:
-        for r in csv.DictReader(fh):
-            # converged_reference.py writes an empty cell for a number it has not got
-            if r.get("paper_mesh") != "True" or r.get("state") != "done" or not r.get("error_bar") \
-                    or not r.get("value") or float(r["value"]) == 0.0:
-                continue
-            if r.get("model", "paper") != "paper":   # a mesh study of another model than the paper's
-                continue
-            rel = abs(float(r["error_bar"]) / float(r["value"]))
-            out[(float(r["speed_m_s"]), r["scheme"], r["output"])] = {"rel": rel, "study": r["study"]}
-    return out
+    :func:`paper_mesh_rows` (issue 15 item 1): ``{"rel": error bar / value, "study": name of the
+    mesh study}``. Speeds without a mesh study are absent."""
+    return {(r["speed_m_s"], r["scheme"], r["output"]): {"rel": abs(r["error_bar"] / r["value"]),
+                                                         "study": r["study"]}
+            for r in paper_mesh_rows(path)
+            if r.get("state") == "done" and r["error_bar"] is not None and r["value"]}
 
 
 def with_bar(cell: str, bars: dict, v: float, scheme: str, output: str) -> str:

@@ -260,13 +260,11 @@ def converged_lines(path: Path) -> list[str]:
     ``converged_reference.py``): per speed, scheme and output, the value on the paper's mesh with
     its error bar, how the levels converge, the observed order and the extrapolated value; [] if
     the table is not there."""
-    try:
-        with open(path, newline="") as fh:
-            rows = [r for r in csv.DictReader(fh) if r.get("paper_mesh") == "True"
-                    and r.get("model", "paper") == "paper"]
-    except OSError:
+    from mesh_error_bar import paper_mesh_rows
+
+    rows = paper_mesh_rows(path)
+    if not rows:
         return []
-    f = lambda v: float(v) if v not in (None, "") else None  # noqa: E731
     labels = {"Fc_N_per_mm": "F_c", "Ff_N_per_mm": "F_f", "max_temperature_K": "T_max",
               "chip_thickness_mm": "chip thickness"}
     out = ["## Converged references of the paper's cuts", "",
@@ -278,16 +276,17 @@ def converged_lines(path: Path) -> list[str]:
            "the finest three levels.", "",
            "| speed (m/s) | scheme | output | paper's mesh ± error bar | convergence | order | "
            "extrapolated | levels | paper |", "|---|---|---|---|---|---|---|---|---|"]
-    for r in sorted(rows, key=lambda r: (float(r["speed_m_s"]), r["scheme"], list(labels).index(r["output"])
+    for r in sorted(rows, key=lambda r: (r["speed_m_s"], r["scheme"], list(labels).index(r["output"])
                                          if r["output"] in labels else 9)):
-        v, bar, order, ext = f(r["value"]), f(r["error_bar"]), f(r["order"]), f(r["extrapolated"])
+        v, bar, order, ext = r["value"], r["error_bar"], r["order"], r["extrapolated"]
+        paper = "–" if r["paper_value"] is None else f"{r['paper_value']:g}"
         digits = 4 if r["output"] == "chip_thickness_mm" else 1
         cell = ("–" if v is None else f"{v:.{digits}f}" + ("" if bar is None else
                 f" ± {bar:.{digits}f} ({100 * bar / abs(v):.1f} %)"))
-        out.append(f"| {float(r['speed_m_s']):g} | {r['scheme']} | {labels.get(r['output'], r['output'])} "
+        out.append(f"| {r['speed_m_s']:g} | {r['scheme']} | {labels.get(r['output'], r['output'])} "
                    f"({r['unit']}) | {cell if r['state'] == 'done' else r['state']} | {r['convergence'] or '–'} | "
                    f"{'–' if order is None else f'{order:.2f}'} | "
-                   f"{'–' if ext is None else f'{ext:.{digits}f}'} | {r['levels_done']} | {r['paper_value'] or '–'} |")
+                   f"{'–' if ext is None else f'{ext:.{digits}f}'} | {r['levels_done']} | {paper} |")
     return out + [""]
 
 
@@ -336,8 +335,8 @@ def page(es: list[dict], ref: dict, tol: float, source: str, counts: tuple[int, 
             best = cheapest_within(es, scheme, tol, outputs)
             P.append(f"- {outputs[0]}, {scheme}: " + ("none of the measured cases" if best is None else
                      f"`{best['case']}` ({KNOBS[best['knob']][0]} = {best['value']}), F_c {pct(best['err_F_c'])}, "
-                     f"F_f {pct(best['err_F_f'])}, {best['cpu_s_per_mm']:.0f} s of CPU per mm"
-                     + (f" ({best['cpu_s_per_mm'] / PEER_S_PER_MM:.1f}× the peer's {PEER_S_PER_MM:g} s/mm)")))
+                     f"F_f {pct(best['err_F_f'])}, {best['cpu_s_per_mm']:.0f} s of CPU per mm "
+                     f"({best['cpu_s_per_mm'] / PEER_S_PER_MM:.1f}× the peer's {PEER_S_PER_MM:g} s/mm)"))
     P += ["", f"The peer: {PEER}."]
     P += ["", "![Pareto](figures/speed_accuracy_pareto.png)", ""]
     if repeat:
