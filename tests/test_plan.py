@@ -56,7 +56,7 @@ def test_plan_command_calibrates_both_schemes_and_recommends_one(capsys):
         assert cal["remeshes"] >= 1 and cal["cpu_s_per_remesh"] > 0 and 0 < pred["cpu_s_remeshing"] < pred["cpu_s"]
     for scheme in ("explicit", "implicit"):
         cal, pred = out["schemes"][scheme]["calibration"], out["schemes"][scheme]["prediction"]
-        assert cal["wall_per_cpu"] >= 1.0
+        assert cal["wall_per_cpu"] > 0.0
         assert pred["wall_s"] == pytest.approx(pred["cpu_s"] * cal["wall_per_cpu"], rel=1e-12)
     e, i = (out["schemes"][s]["prediction"]["wall_s"] for s in ("explicit", "implicit"))
     ratio = max(e, i) / min(e, i)
@@ -88,7 +88,11 @@ def test_plan_unseen_quick_predicts_its_own_runs(tmp_path):
         else:
             assert 1.0 <= int(r["steps_predicted"]) / int(r["steps"]) < 1.25
         assert float(r["cpu_s_predicted"]) > 0.0 and float(r["cpu_s"]) > 0.0
-        assert float(r["wall_s"]) >= 0.9 * float(r["cpu_s"]) and float(r["wall_s_predicted"]) > 0.0
+        # (wall may be below CPU time: the suite does not pin BLAS and numba to one thread)
+        wp, wm = float(r["wall_s_predicted"]), float(r["wall_s"])
+        # both times are written to 0.01 s, the error to 1e-4: the bound of those roundings
+        assert float(r["wall_error"]) == pytest.approx(wp / wm - 1.0,
+                                                       abs=0.005 / wm + 0.005 * wp / wm ** 2 + 5e-5)
     # the page counts what it shows: a row 30 % off is outside the bound, one 10 % off inside
     fake = [dict(rows[0], error=0.3, wall_error=0.1), dict(rows[1], error=-0.1, wall_error=-0.4)]
     text = pu.page(fake)

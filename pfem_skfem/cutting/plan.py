@@ -5,7 +5,8 @@ pays per step and per remesh on the scene's initial cloud; the run model of
 :mod:`~pfem_skfem.cutting.run_model` (how a cut grows: steps, particles, cost per step and per
 remesh, with where its constants come from) turns them into the CPU time of the whole run (issue
 15 item 4), and the wall time is that CPU time at the calibration's own ratio of wall to CPU time
-(a single-threaded run on a loaded machine waits for its core).
+(a single-threaded run on a loaded machine waits for its core: above 1; BLAS or numba threads
+on free cores: below 1).
 
 The step and the remesh costs are medians (of three chunks of the segment, of the timed remeshes),
 after an untimed warm-up step and remesh: a kernel compiled inside the segment (on a fresh
@@ -78,7 +79,7 @@ def calibrate(scene: Scene, scheme: str, steps: int | None = None) -> Calibratio
         run._remesh()                      # one more, so that a remesh is always timed
     return Calibration(scheme, n, particles, float(sorted(chunk_cost)[len(chunk_cost) // 2]), dt,
                        time.process_time() - cpu_all, float(sorted(remesh_cpu)[len(remesh_cpu) // 2]),
-                       len(remesh_cpu), max(wall_per_cpu, 1.0))
+                       len(remesh_cpu), wall_per_cpu)
 
 
 def plan(scene: Scene, *, schemes=("explicit", "implicit"), tolerance: float = 2.0,

@@ -69,8 +69,8 @@ class Calibration:
     cpu_s: float            #: CPU time of the whole segment, the warm-up step included (s)
     cpu_s_per_remesh: float = 0.0  #: CPU time of one remesh with its mesh objects: median (s)
     remeshes: int = 0       #: remeshes timed (those of the segment and one at its end)
-    #: wall over CPU time of the timed segment: what the machine's load and the run's waits add
-    #: to its CPU time (1 for a nominal calibration: an idle machine)
+    #: wall over CPU time of the timed segment: above 1 for the machine's load and the run's
+    #: waits, below 1 for threads on free cores (1 for a nominal calibration)
     wall_per_cpu: float = 1.0
 
 
