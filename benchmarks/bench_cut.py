@@ -18,7 +18,7 @@ same script measures older revisions); ``other`` is the rest of the step.
 that its numba cache is compiled only once) and runs the same measurement (this script,
 ``PYTHONPATH`` = that worktree) in a subprocess, one after the other on the same checkpoint; both
 measurements run single-thread (BLAS, MKL, OpenMP, numba). The checkpoint is read with the
-revision's own reader (``pfem_skfem.cutting.checkpoint``), which is the same format back to d91130f.
+revision's own reader (``pfem_skfem.cutting.run.checkpoint``), which is the same format back to d91130f.
 """
 
 from __future__ import annotations
@@ -154,7 +154,7 @@ def measure(checkpoint: Path, scheme: str, steps: int) -> dict:
     import numpy as np
     import pfem_skfem
     from pfem_skfem.cutting import CuttingRun, parse_scene
-    from pfem_skfem.cutting import checkpoint as ckio
+    from pfem_skfem.cutting.run import checkpoint as ckio
 
     ck = ckio.read_checkpoint(checkpoint)
     scene = parse_scene((checkpoint.parent / "scene.toml").read_text())

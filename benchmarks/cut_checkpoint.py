@@ -3,7 +3,7 @@
 The scene is ``validation/scenes/aisi4340_10.toml`` (the paper's mesh), run with ``--scheme``
 until the cloud has ``--particles`` particles (the profile of issue 11 was taken at 5,426) or the
 travel ``--travel`` is reached; the state right after the next remesh is written as
-``checkpoint.npz`` by the run's own writer (:func:`pfem_skfem.cutting.checkpoint.write_checkpoint`),
+``checkpoint.npz`` by the run's own writer (:func:`pfem_skfem.cutting.run.checkpoint.write_checkpoint`),
 into ``benchmarks/results/cut10_checkpoint[_implicit]/`` (gitignored).
 
 Each scheme is timed from a state its own scheme made: an explicit state carries the velocity

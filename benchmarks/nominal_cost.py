@@ -1,10 +1,10 @@
 """The nominal costs of the run model, measured: CPU time per particle-step and per particle-remesh.
 
 ``pfem-skfem check``, the ``run`` preflight and a study's ``--dry-run`` predict a run without
-running it: the run model of :mod:`pfem_skfem.cutting.run_model` at its nominal costs per particle
+running it: the run model of :mod:`pfem_skfem.cutting.planning.run_model` at its nominal costs per particle
 of the initial cloud (``NOMINAL_S_PER_PARTICLE_STEP``, ``NOMINAL_S_PER_PARTICLE_REMESH``). This
 script measures them on this machine and code with ``pfem-skfem plan``'s calibration segments
-(:func:`pfem_skfem.cutting.plan.calibrate`) on the demo scene and the paper's 1 and 10 m/s scenes,
+(:func:`pfem_skfem.cutting.planning.recommend.calibrate`) on the demo scene and the paper's 1 and 10 m/s scenes,
 single-threaded, and prints them beside the nominal values and the estimate each scene gets from
 them against the plan's prediction.
 
@@ -28,10 +28,10 @@ SCENES = ("pfem_skfem/scenes/demo.toml", "validation/scenes/aisi4340_10.toml",
 
 
 def measure(scenes=SCENES) -> list[dict]:
-    from pfem_skfem.cutting import preflight
-    from pfem_skfem.cutting.plan import calibrate
-    from pfem_skfem.cutting.run_model import predict
-    from pfem_skfem.cutting.scene import load_scene
+    from pfem_skfem.cutting.planning import budget as preflight
+    from pfem_skfem.cutting.planning.recommend import calibrate
+    from pfem_skfem.cutting.planning.run_model import predict
+    from pfem_skfem.cutting.scene.loader import load_scene
 
     rows = []
     for path in scenes:
@@ -50,7 +50,7 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--json", action="store_true", help="print the rows as JSON")
     args = ap.parse_args(argv)
-    from pfem_skfem.cutting.run_model import NOMINAL_S_PER_PARTICLE_REMESH, NOMINAL_S_PER_PARTICLE_STEP
+    from pfem_skfem.cutting.planning.run_model import NOMINAL_S_PER_PARTICLE_REMESH, NOMINAL_S_PER_PARTICLE_STEP
 
     rows = measure()
     if args.json:

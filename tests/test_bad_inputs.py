@@ -1,5 +1,5 @@
 """Every bad input of the command line in one table: its exit code and the words of its one-line
-message (issue 12). Each case runs ``pfem_skfem.cutting.cli.main`` in-process and is refused before
+message (issue 12). Each case runs ``pfem_skfem.cutting.cli.commands.main`` in-process and is refused before
 any step is taken, so the table runs in seconds."""
 
 import copy
@@ -7,8 +7,9 @@ import copy
 import numpy as np
 import pytest
 
-from pfem_skfem.cutting import cli, demo_scene_path, load_scene
-from pfem_skfem.cutting.scene import Scene
+from pfem_skfem.cutting import demo_scene_path, load_scene
+from pfem_skfem.cutting.cli import commands as cli
+from pfem_skfem.cutting.scene.loader import Scene
 
 DEMO = load_scene(demo_scene_path())
 
@@ -119,24 +120,23 @@ def test_bad_input_is_one_named_line(tmp_path, capsys, monkeypatch, argv, code, 
 ])
 def test_failure_after_the_start_is_one_named_line(tmp_path, capsys, monkeypatch, exc, code, fragment):
     """An exception after the start is the run's: never exit 2 ("invalid input"), never a traceback."""
-    from pfem_skfem.cutting import launch
 
     def boom(*args, **kwargs):
         raise exc
 
-    monkeypatch.setattr(launch, "run_scene", boom)
+    monkeypatch.setattr("pfem_skfem.cutting.run.run_scene", boom)
     assert cli.main(["run", "--out", str(tmp_path / "o")]) == code
     err = capsys.readouterr().err
     assert fragment in err and "Traceback" not in err
 
 
 def test_run_failure_is_exit_1(tmp_path, capsys, monkeypatch):
-    from pfem_skfem.cutting import launch, run
+    from pfem_skfem.cutting import run
 
     def boom(*args, **kwargs):
         raise run.RunFailure("NaN in the displacement at step 36")
 
-    monkeypatch.setattr(launch, "run_scene", boom)
+    monkeypatch.setattr("pfem_skfem.cutting.run.run_scene", boom)
     assert cli.main(["run", "--out", str(tmp_path / "o")]) == 1
     err = capsys.readouterr().err
     assert "run failed: NaN in the displacement at step 36" in err and "failure.vtu" in err
@@ -168,13 +168,10 @@ def test_python_dash_m(tmp_path):
 
 
 def test_plot_calls_plot_run(tmp_path, monkeypatch, capsys):
-    """`pfem-skfem plot RUN --frame N` hands the folder and frame to cutting.replot.plot_run."""
-    import sys
-    import types
+    """`pfem-skfem plot RUN --frame N` hands the folder and frame to cutting.run.plot_run."""
     calls = []
-    fake = types.ModuleType("pfem_skfem.cutting.replot")
-    fake.plot_run = lambda run_dir, frame=None: calls.append((run_dir, frame)) or [run_dir / "f.png"]
-    monkeypatch.setitem(sys.modules, "pfem_skfem.cutting.replot", fake)
+    monkeypatch.setattr("pfem_skfem.cutting.run.plot_run",
+                        lambda run_dir, frame=None: calls.append((run_dir, frame)) or [run_dir / "f.png"])
     assert cli.main(["plot", str(tmp_path), "--frame", "3"]) == 0
     assert calls == [(tmp_path, 3)]
     assert str(tmp_path / "f.png") in capsys.readouterr().out
@@ -186,7 +183,7 @@ def test_memory_estimate_is_particles_times_bytes(monkeypatch, capsys, tmp_path)
     at the end of its 0.1 mm: 375 + 0.60 · 0.1 mm / (0.01 mm)² · (0.25 + 0.1) mm; 0.319 GB
     implicit, 0.307 GB explicit) is refused with exit 4 before any cloud is built, and the run
     folder is not created."""
-    from pfem_skfem.cutting import preflight
+    from pfem_skfem.cutting.planning import budget as preflight
     monkeypatch.setattr(preflight, "available_memory", lambda: 0.25e9)
     assert cli.main(["run", "--out", str(tmp_path / "o")]) == 4
     err = capsys.readouterr().err

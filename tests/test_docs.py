@@ -106,4 +106,4 @@ def test_sphinx_site_builds_without_warnings(tmp_path):
     for k in range(1, 7):
         page = next((out / "tutorials").glob(f"tutorial_0{k}_*.html"))
         assert "sphx-glr-single-img" in page.read_text() or "sphx-glr-multi-img" in page.read_text()
-    assert (out / "api" / "pfem_skfem.cutting.replot.html").is_file()
+    assert (out / "api" / "pfem_skfem.cutting.run.replot.html").is_file()

@@ -521,7 +521,7 @@ def test_adiabatic_heat_keeps_the_plastic_heat_where_it_is_made(scheme):
     """[physics] conduction = false (k = 0): a uniform source r heats every node by r·h/(ρc), a
     hot spot stays as it is, and the forward-Euler step is never sub-cycled (its limit is ∞)."""
     from pfem_skfem.cutting import load_scene
-    from pfem_skfem.cutting.scene import demo_scene_path
+    from pfem_skfem.cutting.scene.loader import demo_scene_path
 
     scene = load_scene(demo_scene_path())
     scene.data["physics"]["conduction"] = False

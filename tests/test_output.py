@@ -313,7 +313,7 @@ def test_summary_provenance_and_rounding():
     assert m["version"] == pfem_skfem.__version__ and m["date"] == "2026-12-15T12:00:00+00:00"
     assert m["command"] == "pfem-skfem run 'x y.toml'" and len(m["scene_sha256"]) == 64
     assert pio.run_metadata("a = 2\n", [])["scene_sha256"] != m["scene_sha256"]
-    assert pio.run_metadata("", ["/x/pfem_skfem/cutting/cli.py", "run"])["command"] == "pfem-skfem run"
+    assert pio.run_metadata("", ["/x/pfem_skfem/__main__.py", "run"])["command"] == "pfem-skfem run"
     assert pio.round_to_resolution(0.19999999999999998, 0.0004) == 0.2
     assert pio.round_to_resolution(0.0123456, 0.0004) == 0.01235
     assert pio.round_to_resolution(12.3456, 1.0) == 12.3
@@ -329,7 +329,7 @@ def test_summary_provenance_and_rounding():
 def test_plot_run_redraws_a_saved_run(tmp_path):
     """Synthetic run folder: scene.toml, forces.csv and three frames; any frame is redrawn."""
     from pfem_skfem.cutting import demo_scene_path, load_scene
-    from pfem_skfem.cutting import replot
+    from pfem_skfem.cutting.run import replot
 
     scene = load_scene(demo_scene_path())
     (tmp_path / "scene.toml").write_text(scene.to_toml())

@@ -10,9 +10,9 @@ import math
 import pytest
 
 from pfem_skfem.cutting import load_scene
-from pfem_skfem.cutting.cli import main
-from pfem_skfem.cutting.run_model import (A_GROWTH, B_GROWTH, K_DT, P_IMPLICIT, Calibration, predict)
-from pfem_skfem.cutting.scene import demo_scene_path
+from pfem_skfem.cutting.cli.commands import main
+from pfem_skfem.cutting.planning.run_model import (A_GROWTH, B_GROWTH, K_DT, P_IMPLICIT, Calibration, predict)
+from pfem_skfem.cutting.scene.loader import demo_scene_path
 
 
 def test_the_run_model_from_a_calibration():

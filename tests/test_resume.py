@@ -27,7 +27,7 @@ import numpy as np
 import pytest
 
 from pfem_skfem.cutting import CuttingRun, demo_scene_path, load_scene, resume_run, run_scene
-from pfem_skfem.cutting.run import RunFolderError
+from pfem_skfem.cutting.run.driver import RunFolderError
 from pfem_skfem.io import VTKSeries, read_forces
 
 ROOT = Path(__file__).resolve().parents[1]

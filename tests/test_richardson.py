@@ -298,7 +298,7 @@ def _truth(column, h):
 def _fake_results_csv(folder, speed=10.0, done={"explicit": range(5), "implicit": (0, 1)}):
     """A study folder holding only results.csv (the study table's columns) and, per case, the
     summary.json with the chip block that the table lacks."""
-    from pfem_skfem.cutting.study_table import COLUMNS
+    from pfem_skfem.cutting.study.table import COLUMNS
 
     rows = []
     for scheme in ("explicit", "implicit"):
@@ -476,7 +476,7 @@ def test_converged_reference_refuses_a_folder_without_a_study(tmp_path, capsys):
 
 
 def test_mesh_convergence_studies_refine_spacing_and_h_min_together_around_the_papers_mesh():
-    from pfem_skfem.cutting.study_file import load_study
+    from pfem_skfem.cutting.study.file import load_study
 
     here = ROOT / "validation" / "studies"
     both = ("explicit", "implicit")

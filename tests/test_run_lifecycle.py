@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from pfem_skfem.cutting import CuttingRun, RunFailure, main, resume_run, run_scene
-from pfem_skfem.cutting import run as run_module
+from pfem_skfem.cutting.run import driver as run_module
 from pfem_skfem.io import VTKSeries, read_forces
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
@@ -133,7 +133,7 @@ def test_nodes_above_the_melt_temperature_are_reported(tmp_path, caplog):
     counts the nodes above it and the travels, and the run warns once."""
     scene = coarse_scene("implicit", material={"T_melt_K": 330.0})
     out = tmp_path / "cut"
-    with caplog.at_level(logging.WARNING, logger="pfem_skfem.cutting.run"):
+    with caplog.at_level(logging.WARNING, logger="pfem_skfem.cutting.run.driver"):
         summary = run_scene(scene, out, progress=False)
     melt = summary["above_melting"]
     counts = [(t, int((meshio.read(out / "frames" / f.file).point_data["temperature"] > 330.0).sum()))

@@ -106,7 +106,7 @@ def test_to_toml_round_trips_edits():
 def test_remesh_keys_feed_the_remesh_options_with_their_defaults():
     """The scene's [mesh] and [remesh] thresholds reach RemeshOptions: a scene that leaves them out
     gets the pipeline's own defaults, and each key sets its field."""
-    from pfem_skfem.cutting.setup import remesh_options
+    from pfem_skfem.cutting.run.setup import remesh_options
     from pfem_skfem.pfem import RemeshOptions
 
     s = parse_scene(MINIMAL)
@@ -185,7 +185,7 @@ def test_distance_to_polygon_against_sampled_outline():
 
 
 def test_ploughing_tool_is_warned():
-    from pfem_skfem.cutting.preflight import scene_warnings
+    from pfem_skfem.cutting.planning.budget import scene_warnings
     s, _ = _placed(0.0, 0.2)
     (w,) = scene_warnings(s)
     assert "radius_mm = 0.2 >= [cut] depth_mm = 0.1" in w
@@ -200,8 +200,8 @@ def test_check_prints_the_estimate(capsys, tmp_path):
     calibration of N₀ particles at the nominal cost per particle-step and per particle-remesh."""
     import math
     import re
-    from pfem_skfem.cutting import preflight, run_model
-    from pfem_skfem.cutting.setup import initial_cloud
+    from pfem_skfem.cutting.planning import budget as preflight, run_model
+    from pfem_skfem.cutting.run.setup import initial_cloud
     from pfem_skfem.fem import Problem
     from pfem_skfem.integrators import stable_time_step
 
@@ -234,7 +234,7 @@ def test_check_prints_the_estimate(capsys, tmp_path):
 def test_run_refuses_a_hopeless_explicit_run_unless_forced(monkeypatch, tmp_path, capsys):
     """Explicit at 1e-4 m/s over 0.1 mm is ~60 h (9e8 steps of 1.1e-9 s at ~0.2 ms each): refused
     with the implicit estimate; --force lets it start (run_scene replaced: nothing runs)."""
-    from pfem_skfem.cutting import launch, preflight
+    from pfem_skfem.cutting.planning import budget as preflight
     path = tmp_path / "slow.toml"
     path.write_text(demo_scene_path().read_text().replace("speed_m_s = 10 ", "speed_m_s = 0.0001 "))
     slow = load_scene(path)
@@ -246,5 +246,5 @@ def test_run_refuses_a_hopeless_explicit_run_unless_forced(monkeypatch, tmp_path
     assert main(["check", str(path), "--scheme", "explicit"]) == 0
     out = capsys.readouterr().out
     assert "refuses an explicit run above --max-hours" in out and f"steps of {exp.dt_s:.3g} s" in out
-    monkeypatch.setattr(launch, "run_scene", lambda *a, **k: {"status": "completed"})
+    monkeypatch.setattr("pfem_skfem.cutting.run.run_scene", lambda *a, **k: {"status": "completed"})
     assert main(["run", str(path), "--scheme", "explicit", "--force", "--out", str(tmp_path / "o")]) == 0

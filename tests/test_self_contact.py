@@ -132,7 +132,7 @@ def test_two_blocks_pressed_together_carry_the_exact_force(scheme):
 
 
 def test_the_driver_check_stops_by_name_closer_than_h_min_and_not_farther():
-    from pfem_skfem.cutting.contact_checks import check_self_contact
+    from pfem_skfem.cutting.run.contact_checks import check_self_contact
     from pfem_skfem.integrators import NumericalFailure
 
     for gap, stops in ((0.5 * H_MIN, True), (1.5 * H_MIN, False)):
@@ -154,9 +154,9 @@ def test_a_run_stopped_by_self_contact_says_so_and_does_not_resume_into_the_same
     last good state on disk, and resuming it without modelling the contact stops again with a
     message, not a traceback."""
     from pfem_skfem.cutting import CuttingRun, RunFailure, load_scene, resume_run
-    from pfem_skfem.cutting import run as run_module
-    from pfem_skfem.cutting.contact_checks import check_self_contact
-    from pfem_skfem.cutting.scene import demo_scene_path
+    from pfem_skfem.cutting.run import driver as run_module
+    from pfem_skfem.cutting.run.contact_checks import check_self_contact
+    from pfem_skfem.cutting.scene.loader import demo_scene_path
 
     def always(s, segments, h_min, travel):
         check_self_contact(s, segments, 1e3, travel)   # every facing pair counts

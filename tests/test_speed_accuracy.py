@@ -10,7 +10,7 @@ import math
 import pytest
 import validation_scripts
 
-from pfem_skfem.cutting.study_table import COLUMNS, write_tables
+from pfem_skfem.cutting.study.table import COLUMNS, write_tables
 
 FC_INF, FF_INF = 180.0, 60.0
 LEVELS = (0.016, 0.0113137085, 0.008, 0.00565685425, 0.004)

@@ -14,11 +14,11 @@ import pytest
 pytest.importorskip("dask.distributed")
 
 from pfem_skfem.cutting import CuttingRun, load_scene, run_scene  # noqa: E402
-from pfem_skfem.cutting.cli import main  # noqa: E402
-from pfem_skfem.cutting.scene import demo_scene_path  # noqa: E402
-from pfem_skfem.cutting.study_case import case_state  # noqa: E402
-from pfem_skfem.cutting.study_file import StudyError, load_study  # noqa: E402
-from pfem_skfem.cutting.study_runner import open_study, run_study  # noqa: E402
+from pfem_skfem.cutting.cli.commands import main  # noqa: E402
+from pfem_skfem.cutting.scene.loader import demo_scene_path  # noqa: E402
+from pfem_skfem.cutting.study.case import case_state  # noqa: E402
+from pfem_skfem.cutting.study.file import StudyError, load_study  # noqa: E402
+from pfem_skfem.cutting.study.runner import open_study, run_study  # noqa: E402
 from pfem_skfem.io import read_forces  # noqa: E402
 
 TRAVEL = 0.012
@@ -81,7 +81,7 @@ def test_study_of_four_cases_and_a_failing_one_on_a_local_cluster(tmp_path):
         # the overrides reached the run: the case ran at its own speed
         assert r["speed_m_s"] == float(name.overrides["cut.speed_m_s"])
         # the code it ran with: this checkout's commit (or the package version outside git)
-        from pfem_skfem.cutting.study_case import code_revision
+        from pfem_skfem.cutting.study.case import code_revision
         assert r["revision"] == code_revision()
     assert by["tiny_implicit_speed_m_s-10.0"]["steps"] == round(2500 * TRAVEL)
     bad = by["hopeless_implicit"]
@@ -154,7 +154,7 @@ def test_the_shipped_paper_studies_hold_the_papers_34_runs_and_table3_and_lockin
 
 
 def test_only_selects_cases_by_name_and_refuses_a_pattern_that_matches_none(tmp_path, capsys):
-    from pfem_skfem.cutting.study_runner import select_cases
+    from pfem_skfem.cutting.study.runner import select_cases
 
     path = _study_file(tmp_path, GRID)
     study = load_study(path)
@@ -172,8 +172,8 @@ def test_done_rows_of_an_earlier_table_are_adopted_and_the_rest_runs(tmp_path):
     """A study moved to a new machine keeps only its committed results table: --adopt takes its
     done rows as done cases (byte-identical in the new table), and leaves to run the cases whose
     row failed, whose overrides differ, or that the table does not hold."""
-    from pfem_skfem.cutting.study_runner import adopt_rows
-    from pfem_skfem.cutting.study_table import COLUMNS, collect, write_tables
+    from pfem_skfem.cutting.study.runner import adopt_rows
+    from pfem_skfem.cutting.study.table import COLUMNS, collect, write_tables
 
     path = _study_file(tmp_path, GRID)
     study, first = open_study(path, tmp_path / "first")

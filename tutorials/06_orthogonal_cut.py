@@ -66,7 +66,7 @@ SCHEMES = ("implicit",) if QUICK else ("implicit", "explicit")
 # %% [markdown]
 # ## 1. The scene: what a run models
 #
-# `load_scene` reads a TOML file and validates every key against `pfem_skfem.cutting.scene.SCHEMA`
+# `load_scene` reads a TOML file and validates every key against `pfem_skfem.cutting.scene.loader.SCHEMA`
 # (type, unit in the key's name, allowed range, default). The shipped demo scene
 # (`demo_scene_path()`) comments every key; here is what each section declares and the values the
 # demo gives them. Keys the file leaves out take the schema defaults.

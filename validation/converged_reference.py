@@ -7,7 +7,7 @@ table, groups the finished cases by cutting speed and scheme, and for each outpu
 * ``F_c``, ``F_f``: the steady cutting and feed force (N/mm; the table's ``*_N_per_mm`` columns),
 * ``max temperature``: the running maximum of the temperature over the cut (K),
 * ``chip thickness``: the thickness of the chip cut in the steady window, at the end of the cut
-  (mm; :func:`pfem_skfem.cutting.chip.chip_thickness`, measured by the current code on the
+  (mm; :func:`pfem_skfem.cutting.run.chip.chip_thickness`, measured by the current code on the
   case's last state, ``run/checkpoint.npz``, or else read from the ``chip`` block of its
   ``run/summary.json``; the study table does not hold it)
 
@@ -43,7 +43,7 @@ Usage::
     python validation/converged_reference.py FOLDER --no-write                 # print only
 
 A study folder is read from its case folders (``cases/*/case.json``: the table rebuilt as
-:func:`pfem_skfem.cutting.study_table.collect` does, so a study still running is read as far as it
+:func:`pfem_skfem.cutting.study.table.collect` does, so a study still running is read as far as it
 got), or from its ``results.csv`` alone if it has no case folders. Writes
 ``validation/results/converged_reference.md`` and ``.csv`` (``--out-dir`` elsewhere).
 """
@@ -74,7 +74,7 @@ OUTPUTS = (("Fc_N_per_mm", "F_c", "N/mm", True), ("Ff_N_per_mm", "F_f", "N/mm", 
            ("max_temperature_K", "max temperature", "K", False),
            ("chip_thickness_mm", "chip thickness", "mm", True))
 #: face layers (fractions of the depth of cut) whose chip thicknesses show the measure's
-#: sensitivity to it (pfem_skfem.cutting.chip.FACE_LAYER is the one used)
+#: sensitivity to it (pfem_skfem.cutting.run.chip.FACE_LAYER is the one used)
 CHIP_LAYERS = (0.10, 0.15, 0.25)
 #: the paper's mesh (docs/physics.md §8): initial spacing in the cut layer and h_min (mm)
 PAPER_MESH = {"spacing_fine_mm": 0.025, "h_min_mm": 0.004}
@@ -201,7 +201,7 @@ def _chip_now(run_dir: Path) -> dict | None:
     of its median and its value at each of :data:`CHIP_LAYERS`; None without a checkpoint."""
     if not (run_dir / "checkpoint.npz").is_file() or not (run_dir / "scene.toml").is_file():
         return None
-    from pfem_skfem.cutting.chip import FACE_LAYER, chip_of_checkpoint
+    from pfem_skfem.cutting.run.chip import FACE_LAYER, chip_of_checkpoint
 
     layers = {layer: chip_of_checkpoint(run_dir, layer=layer) for layer in {*CHIP_LAYERS, FACE_LAYER}}
     c = layers[FACE_LAYER]
@@ -218,7 +218,7 @@ def read_rows(folder: str | Path) -> list[dict]:
     folder = Path(folder)
     cases = folder / "cases"
     if cases.is_dir() and any((d / "case.json").is_file() for d in cases.iterdir()):
-        from pfem_skfem.cutting.study_table import collect
+        from pfem_skfem.cutting.study.table import collect
 
         rows = collect(folder)
     elif (folder / "results.csv").is_file():

@@ -11,7 +11,7 @@ For every VTK frame of a run folder this prints, against the tool travel:
   nothing);
 * the width of the chip leg at the tool (distance from the tool across the leg, d/2 to 3d/2 above
   the original surface; not the chip thickness, which frames cannot give: it needs the particles'
-  start positions, :func:`pfem_skfem.cutting.chip.chip_thickness`) and the length of the rake
+  start positions, :func:`pfem_skfem.cutting.run.chip.chip_thickness`) and the length of the rake
   face in contact (highest rake contact above the rake's tangent point);
 * the mean horizontal stress of the uncut layer 0.2–0.4 mm ahead of the tool, a measure of how far
   the tool's load reaches ahead of the shear zone;
@@ -47,7 +47,7 @@ def _frames(run_dir: Path):
 def _leg_width(gaps: np.ndarray, max_hole: float) -> float:
     """Width (mm) of the chip leg at the tool from the distances to the tool of the particles in
     the band: the largest distance reached without a hole wider than ``max_hole``. Not the chip
-    thickness (:func:`pfem_skfem.cutting.chip.chip_thickness`): it grows as the chip leans
+    thickness (:func:`pfem_skfem.cutting.run.chip.chip_thickness`): it grows as the chip leans
     away from the rake, and it reads the two legs of a curl whose eye has closed as one."""
     g = np.sort(np.asarray(gaps, dtype=float))
     holes = np.flatnonzero(np.diff(g) > max_hole)

@@ -15,7 +15,7 @@ Every case runs in its own process (``--worker``) under a timeout, and ends in o
   inside the tool at the end (gap ≥ −0.05 h_min), and (explicit) the last energy balance within
   its tolerance;
 * ``SceneError`` — refused before the start; the message names the key;
-* ``TooLong`` — an explicit run refused by :func:`~pfem_skfem.cutting.preflight.preflight` (its
+* ``TooLong`` — an explicit run refused by :func:`~pfem_skfem.cutting.planning.budget.preflight` (its
   estimated wall time is above ``--max-hours``: the matrix uses ``BUDGET_S``, 0.5 h for the
   paper-size cases);
 * ``failed:<kind>`` — a :class:`~pfem_skfem.integrators.NumericalFailure` of that kind stopped the
@@ -273,8 +273,8 @@ def work(case: Case, out: Path) -> dict:
 
 def _work(case: Case, out: Path, res: dict) -> None:
     from pfem_skfem.cutting import CuttingRun, RunFailure, SceneError, parse_scene
-    from pfem_skfem.cutting.preflight import TooLong, OutOfMemory, preflight
-    from pfem_skfem.cutting.scene_meaning import scene_warnings
+    from pfem_skfem.cutting.planning.budget import TooLong, OutOfMemory, preflight
+    from pfem_skfem.cutting.scene.loader.meaning import scene_warnings
     from pfem_skfem.integrators import NumericalFailure
 
     try:

@@ -7,9 +7,9 @@ cut layer, 0.15 mm at the bottom, h_min 0.008 mm instead of 0.004) is run over 0
 travel (steady window: the second half) explicitly with ``[explicit] mass_scaling`` f = 1, 10,
 100 and, to find where it breaks, 300, 1000, 3000 and 10000, and implicitly (2,500 steps/mm), at
 1 and 5 m/s. Each row: steady F_c, F_f (N/mm), the chip thickness of the final state (mm), the peak of
-the chip's kinetic over the internal energy r (:mod:`pfem_skfem.cutting.inertia_guard`; the guard
+the chip's kinetic over the internal energy r (:mod:`pfem_skfem.cutting.run.inertia_guard`; the guard
 is set to its largest limit, 1, so that every run finishes and is measured), steps, wall and CPU
-time, and r estimated from the steady cut (:mod:`~pfem_skfem.cutting.inertia_guard`:
+time, and r estimated from the steady cut (:mod:`~pfem_skfem.cutting.run.inertia_guard`:
 f ρ d (V² + v_c²) / 2F_c, v_c = V d/t_c).
 
 A scaled run *changed* the result when it moved a force from the unscaled explicit run by more

@@ -194,9 +194,9 @@ def read_rows(path: Path) -> list[dict]:
 
 def remeasure_chips(rows: list[dict], out: Path) -> int:
     """Measure the chip thickness of every row whose run (``out/<speed>_<variant>``) left a
-    checkpoint again, by the current :func:`pfem_skfem.cutting.chip.chip_thickness`, in place;
+    checkpoint again, by the current :func:`pfem_skfem.cutting.run.chip.chip_thickness`, in place;
     the number of rows measured."""
-    from pfem_skfem.cutting.chip import chip_of_checkpoint
+    from pfem_skfem.cutting.run.chip import chip_of_checkpoint
 
     n = 0
     for r in rows:

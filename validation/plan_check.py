@@ -3,7 +3,7 @@
 For every finished case of the study tables in ``validation/results/studies/`` (the paper's Tables
 4 and 5, the locking runs, the mesh studies), the case's scene is rebuilt from its study file
 (scene and overrides), ``pfem-skfem plan``'s calibration segment is run on it (seconds) and the
-whole run predicted (:mod:`pfem_skfem.cutting.plan`); the page compares the predicted CPU time with
+whole run predicted (:mod:`pfem_skfem.cutting.planning.recommend`); the page compares the predicted CPU time with
 the measured one and checks the issue's bounds: within 25 %, and the recommended scheme the faster
 one wherever the two measured runs differ by more than 25 %.
 
@@ -28,7 +28,7 @@ HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 
 STUDIES = ("paper_table4", "paper_table5", "paper_locking", "mesh_convergence_27")
-#: the runs the model's constants were fitted on (pfem_skfem/cutting/run_model.py)
+#: the runs the model's constants were fitted on (pfem_skfem/cutting/planning/run_model.py)
 FITTED = {("paper_table4", "aisi4340_10_implicit"), ("paper_table4", "aisi4340_13_explicit"),
           ("paper_table4", "aisi4340_20_explicit"), ("mesh_convergence_27", "aisi4340_27_explicit_h_min_mm-0.004"),
           ("mesh_convergence_27", "aisi4340_27_explicit_h_min_mm-0.00565685425"),
@@ -48,9 +48,9 @@ def rows_of(study: str) -> list[dict]:
 
 
 def check(studies=STUDIES) -> list[dict]:
-    from pfem_skfem.cutting.plan import calibrate
-    from pfem_skfem.cutting.run_model import predict
-    from pfem_skfem.cutting.study_file import load_study
+    from pfem_skfem.cutting.planning.recommend import calibrate
+    from pfem_skfem.cutting.planning.run_model import predict
+    from pfem_skfem.cutting.study.file import load_study
 
     out = []
     for study in studies:

@@ -4,7 +4,7 @@ Issue 15 item 4 asks for the plan's check on at least six unseen scenes (other s
 material, another rake angle): the predicted CPU time of each whole run within 25 % of the
 measured one, and the recommended scheme the faster one wherever the two differ by more than
 25 %. The committed study tables (``validation/plan_check.py``) ran at other revisions and under
-other loads; here each scene's calibration segments (:func:`pfem_skfem.cutting.plan.plan`) and
+other loads; here each scene's calibration segments (:func:`pfem_skfem.cutting.planning.recommend.plan`) and
 then its two whole runs are made one after the other in one process, at this revision, on the
 machine as it is, so the prediction is judged under the conditions it was made in.
 
@@ -13,7 +13,7 @@ cloud, h_min 0.008 mm) over 0.3 mm, changed one way each: 5 and 40 m/s, AISI 104
 constants of Jaspers & Dautzenberg 2002 through the scene's ``[material]`` overrides), a rake
 angle of +8°, half the depth of cut at 15 m/s, friction 0.3 at 20 m/s. The model's constants
 were fitted on AISI 4340 at rake 0°, depth 0.1 mm, frictionless, on the paper's mesh over 1 mm
-(:mod:`pfem_skfem.cutting.run_model`).
+(:mod:`pfem_skfem.cutting.planning.run_model`).
 
 Usage::
 
@@ -75,8 +75,8 @@ def _read(path: Path) -> list[dict]:
 def measure(names, travel: float, out: Path, table: Path) -> list[dict]:
     """Plan and run each scene (both schemes); rows appended to ``table`` as they finish."""
     from pfem_skfem.cutting import run_scene
-    from pfem_skfem.cutting.plan import plan
-    from pfem_skfem.cutting.study_case import code_revision
+    from pfem_skfem.cutting.planning.recommend import plan
+    from pfem_skfem.cutting.study.case import code_revision
 
     rev = code_revision()
     rows = _read(table)

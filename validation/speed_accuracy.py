@@ -63,7 +63,7 @@ def _value(text: str):
 def read_rows(folder: str | Path) -> list[dict]:
     """The study's rows: rebuilt from its case folders (a study still running is read as far as it
     got), else its ``results.csv``."""
-    from pfem_skfem.cutting.study_table import collect, read_table
+    from pfem_skfem.cutting.study.table import collect, read_table
 
     folder = Path(folder)
     if (folder / "cases").is_dir():

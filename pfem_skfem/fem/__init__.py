@@ -2,7 +2,7 @@
 kernels that run them per step, the pressure projection, and the problem definition.
 
 * :mod:`.forms` — every operator as a scikit-fem ``BilinearForm``/``LinearForm`` (the specification);
-* :mod:`.fields` — the bases and the quadrature fields the forms read;
+* :mod:`.quadrature_fields` — the bases and the quadrature fields the forms read;
 * :mod:`.kinematics` — P1 gradients, deformation gradients and the element loops of the per-step
   operators (internal force, lumped mass and scalar loads, conduction product; compiled);
 * :mod:`.element_matrices` — the P1 element stiffness and conductivity blocks (compiled);

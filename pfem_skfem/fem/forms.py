@@ -54,7 +54,7 @@ from numpy import ndarray
 from scipy import sparse
 from skfem import BilinearForm, LinearForm, asm
 
-from .fields import (FormBases, _gradx_scal, _gradx_vec, _kw, _map, _voigt, build_bases,
+from .quadrature_fields import (FormBases, _gradx_scal, _gradx_vec, _kw, _map, _voigt, build_bases,
                      centroid_rule, deformation_field, element_field, moduli_field, stress_field)
 
 __all__ = [

@@ -37,7 +37,7 @@ Mass scaling (opt-in, ``mass_scaling = f``): the lumped mass M_L is f times the 
 Eqs. 72–73, the contact force m·a_corr and the kinetic energy of the energy balance, so the stable
 step grows by √f; gravity keeps the physical weight (ρ b, not fρ b), the heat capacity ρc of
 Eq. 75 is not scaled. The chip then carries f times its physical inertia (the paper's warning);
-:mod:`pfem_skfem.cutting.inertia_guard` watches its kinetic energy.
+:mod:`pfem_skfem.cutting.run.inertia_guard` watches its kinetic energy.
 
 Assembly: ``assembly="kernels"`` (default) runs the step as a few compiled passes
 (:mod:`.explicit_kernels`) over arrays allocated once per mesh; ``assembly="forms"`` evaluates every

@@ -1,6 +1,6 @@
 """What a run writes and reads: VTK series, force log, signal filtering, plots, atomic files.
 
-* :mod:`.fields` — the fields of a state as written per frame (names, units), von Mises stress;
+* :mod:`.frame_fields` — the fields of a state as written per frame (names, units), von Mises stress;
 * :mod:`.vtk` — :class:`VTKSeries` (``.vtu`` frames and a ``.pvd`` collection), :func:`write_vtu`;
 * :mod:`.force_log` — :class:`ForceLog` (the force CSV), :func:`read_forces`;
 * :mod:`.signal` — Butterworth low-pass filter, smoothing and steady value of force histories;
@@ -10,7 +10,7 @@
 Units: as in the package (mm, s, MPa, K; forces N per mm of thickness, written N/mm).
 """
 
-from .fields import FIELDS, FRAME_VALUES, frame_fields, unit_field_data, von_mises
+from .frame_fields import FIELDS, FRAME_VALUES, frame_fields, unit_field_data, von_mises
 from .files import SUMMARY_UNITS, atomic_write_bytes, round_to_resolution, run_metadata, write_summary
 from .force_log import FORCE_COLUMNS, ForceLog, read_forces
 from .plots import cutting_zone, plot_field_data, plot_fields, plot_forces, plot_mesh

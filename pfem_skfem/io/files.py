@@ -171,8 +171,8 @@ def run_metadata(scene_text: str, argv=None, *, now=None) -> dict:
     from .. import __version__
 
     argv = list(sys.argv if argv is None else argv)
-    if argv and Path(argv[0]).name in ("cli.py", "__main__.py"):
-        argv[0] = "pfem-skfem"  # python -m pfem_skfem[.cutting.cli]: the same command
+    if argv and Path(argv[0]).name == "__main__.py":
+        argv[0] = "pfem-skfem"  # python -m pfem_skfem: the same command
     now = datetime.datetime.now(datetime.timezone.utc) if now is None else now
     return {
         "package": "pfem_skfem",

@@ -2,7 +2,7 @@
 
 matplotlib Agg for the forces, the mesh and (by default) the fields, with axes in mm; pyvista
 off-screen on request, with a matplotlib fallback where no OpenGL context can be created. Units: mm, N/mm (forces per mm of thickness),
-and those of :data:`~pfem_skfem.io.fields.FIELDS`.
+and those of :data:`~pfem_skfem.io.frame_fields.FIELDS`.
 """
 
 from __future__ import annotations
@@ -12,7 +12,7 @@ import warnings
 
 import numpy as np
 
-from .fields import FIELDS, frame_fields, vec3
+from .frame_fields import FIELDS, frame_fields, vec3
 from .force_log import read_forces
 from .signal import steady_value
 
@@ -198,7 +198,7 @@ def plot_fields(state, triangles, png_path, fields=("von_mises", "temperature", 
                 cmap="turbo", panel_size=(700, 520)):
     """Field panels like the paper's Figs. 5–17: one panel per field, colour bar with units.
 
-    The fields of ``state`` (:func:`~pfem_skfem.io.fields.frame_fields`) drawn by
+    The fields of ``state`` (:func:`~pfem_skfem.io.frame_fields.frame_fields`) drawn by
     :func:`plot_field_data`; the parameters are those of :func:`plot_field_data`.
 
     Returns

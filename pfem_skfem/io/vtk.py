@@ -2,7 +2,7 @@
 
 :class:`VTKSeries` rewrites the collection atomically after every frame, so a killed run always
 leaves a valid collection listing only complete frames. Constructed on a directory that already
-holds its ``.pvd``, it keeps the listed frames and appends. Fields: :mod:`pfem_skfem.io.fields`.
+holds its ``.pvd``, it keeps the listed frames and appends. Fields: :mod:`pfem_skfem.io.frame_fields`.
 
 Given the tool of a frame, it also writes the tool's outline as a second series in the same
 directory (``tool.pvd``, ``tool_<index>.vtu`` with the frame's index): open both collections in
@@ -21,7 +21,7 @@ from typing import Mapping
 
 import numpy as np
 
-from .fields import frame_fields, unit_field_data, vec3
+from .frame_fields import frame_fields, unit_field_data, vec3
 from .files import atomic_write_bytes
 
 __all__ = ["Frame", "VTKSeries", "write_tool_vtu", "write_vtu"]

@@ -12,9 +12,9 @@ from pathlib import Path
 import numpy as np
 from scipy.spatial import cKDTree
 
-from ..contact import Tool
+from ...contact import Tool
 from .checkpoint import read_checkpoint, restore
-from .scene import parse_scene
+from ..scene import parse_scene
 
 __all__ = ["FACE_LAYER", "MIN_FACE_PAIRS", "chip_particles", "chip_thickness", "chip",
            "chip_of_checkpoint"]

@@ -14,8 +14,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..fem import State
-from ..material import MaterialState
+from ...fem import State
+from ...material import MaterialState
 
 __all__ = ["ELEMENT_FIELDS", "NODAL_FIELDS", "element_fields", "nodal_fields", "state_from_fields",
            "pack_state", "unpack_state"]

@@ -13,12 +13,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..contact import SelfContact, Tool, ToolContact
-from ..fem import Dirichlet, Problem, State, ThermalDirichlet
-from ..integrators import explicit, implicit
-from ..material import JohnsonCook
-from ..pfem import RemeshOptions, boundary_nodes, boundary_segments, clouds
-from .scene import Scene
+from ...contact import SelfContact, Tool, ToolContact
+from ...fem import Dirichlet, Problem, State, ThermalDirichlet
+from ...integrators import explicit, implicit
+from ...material import JohnsonCook
+from ...pfem import RemeshOptions, boundary_nodes, boundary_segments, clouds
+from ..scene import Scene
 
 __all__ = ["initial_cloud", "tool_contact", "remesh_options", "MeshObjects", "build_mesh_objects",
            "TimedContact"]
@@ -120,7 +120,7 @@ def build_mesh_objects(scene: Scene, material: JohnsonCook, state: State, triang
                        tool_work_mJ: float) -> MeshObjects:
     """Problem, boundary conditions, contact candidates and integrator of the current mesh.
 
-    ``tool0`` is the tool at t = 0 (:meth:`~pfem_skfem.cutting.scene.Scene.tool`); ``wall`` receives the contact's wall time; ``tool_work_mJ`` (the tool's work so far) is the
+    ``tool0`` is the tool at t = 0 (:meth:`~pfem_skfem.cutting.scene.loader.Scene.tool`); ``wall`` receives the contact's wall time; ``tool_work_mJ`` (the tool's work so far) is the
     explicit energy check's floor.
     """
     sc = scene.data

@@ -2,7 +2,7 @@
 
 Two short calibration segments on the scene itself, one per scheme, measure what this machine
 pays per step and per remesh on the scene's initial cloud; the run model of
-:mod:`~pfem_skfem.cutting.run_model` (how a cut grows: steps, particles, cost per step and per
+:mod:`~pfem_skfem.cutting.planning.run_model` (how a cut grows: steps, particles, cost per step and per
 remesh, with where its constants come from) turns them into the CPU time of the whole run (issue
 15 item 4), and the wall time is that CPU time at the calibration's own ratio of wall to CPU time
 (a single-threaded run on a loaded machine waits for its core: above 1; BLAS or numba threads
@@ -28,9 +28,9 @@ import tempfile
 import time
 from dataclasses import asdict
 
-from .preflight import _duration
+from .budget import format_duration
 from .run_model import Calibration, predict
-from .scene import Scene, SceneError
+from ..scene import Scene, SceneError
 
 __all__ = ["calibrate", "plan", "describe", "CALIBRATION_STEPS"]
 
@@ -42,7 +42,7 @@ def calibrate(scene: Scene, scheme: str, steps: int | None = None) -> Calibratio
     """Run ``steps`` steps (default :data:`CALIBRATION_STEPS`) of ``scene`` with ``scheme`` in a
     temporary folder, after a warm-up step and remesh, and measure them and the remeshes apart
     (process CPU time; module docstring)."""
-    from .run import CuttingRun
+    from ..run import CuttingRun
 
     n = CALIBRATION_STEPS[scheme] if steps is None else int(steps)
     scene = Scene(data={k: dict(v) for k, v in scene.data.items()}, source=scene.source)
@@ -89,7 +89,7 @@ def plan(scene: Scene, *, schemes=("explicit", "implicit"), tolerance: float = 2
     Returns a dict (the ``--json`` output): per scheme its calibration and prediction, the
     recommended scheme and why, and the settings advice (from ``trade_table``, the rows of
     ``validation/results/speed_accuracy.csv``, if given)."""
-    from .scene_meaning import check_formulation
+    from ..scene import check_formulation
 
     out = {"scene": scene.name, "travel_mm": scene.data["cut"]["travel_mm"],
            "speed_m_s": scene.data["cut"]["speed_m_s"], "tolerance_pct": tolerance, "schemes": {}}
@@ -139,8 +139,8 @@ def describe(result: dict) -> str:
                      f"({c['cpu_s']:.1f} s)")
         lines.append(f"  {'':9s} predicted {p['steps']} steps of {p['dt_s']:.3g} s, {p['particles_mean']:.0f} "
                      f"particles on average ({p['particles_end']:.0f} at the end), {1e3 * p['cpu_s_per_step']:.3g} "
-                     f"ms/step and {p['remeshes']} remeshes: {_duration(p['wall_s'])} of wall time, "
-                     f"{_duration(p['cpu_s'])} of CPU (wall/CPU {c['wall_per_cpu']:.2f} in the calibration)")
+                     f"ms/step and {p['remeshes']} remeshes: {format_duration(p['wall_s'])} of wall time, "
+                     f"{format_duration(p['cpu_s'])} of CPU (wall/CPU {c['wall_per_cpu']:.2f} in the calibration)")
     lines.append(f"recommended: {result['recommended']} ({result['why']})")
     s = result["settings"]
     lines.append("settings: " + (s if isinstance(s, str) else

@@ -37,8 +37,8 @@ def add_parser(sub) -> argparse.ArgumentParser:
 
 def command(args) -> int:
     """Carry out ``pfem-skfem study``; exit code 0 when every case is done, 1 if any failed."""
-    from .study_file import StudyError
-    from .study_runner import adopt_rows, open_study, plan, run_study, select_cases
+    from ..study import StudyError
+    from ..study import adopt_rows, open_study, plan, run_study, select_cases
 
     if args.workers is not None and args.workers < 1:
         print(f"pfem-skfem: error: --workers = {args.workers} must be >= 1", file=sys.stderr)

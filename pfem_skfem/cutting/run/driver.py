@@ -32,21 +32,24 @@ from pathlib import Path
 
 import numpy as np
 
-from ..io import ForceLog, VTKSeries, frame_fields, plot_fields, plot_forces, write_summary, write_vtu
-from ..contact import tool_forces
-from ..fem import State
-from ..integrators import NumericalFailure
-from ..pfem import RemeshCadence
-from . import checkpoint, inertia_guard, metrics, setup
+from ...io import ForceLog, VTKSeries, frame_fields, plot_fields, plot_forces, write_summary, write_vtu
+from ...contact import tool_forces
+from ...fem import State
+from ...integrators import NumericalFailure
+from ...pfem import RemeshCadence
+from . import checkpoint
+from . import inertia_guard
+from . import metrics
+from . import setup
 from .checkpoint import RunFolderError, prepare_run_folder
 from .contact_checks import check_self_contact, check_tool_penetration
 from .remeshing import remesh_state
-from .scene import Scene
-from .scene_meaning import check_formulation
+from ..scene import Scene
+from ..scene import check_formulation
 
 __all__ = ["CuttingRun", "RunFailure", "RunFolderError"]
 
-log = logging.getLogger("pfem_skfem.cutting.run")
+log = logging.getLogger("pfem_skfem.cutting.run.driver")
 
 
 class RunFailure(RuntimeError):
@@ -55,7 +58,7 @@ class RunFailure(RuntimeError):
 
 
 class CuttingRun:
-    """One orthogonal-cutting simulation of a :class:`~pfem_skfem.cutting.scene.Scene`.
+    """One orthogonal-cutting simulation of a :class:`~pfem_skfem.cutting.scene.loader.Scene`.
 
     Parameters
     ----------

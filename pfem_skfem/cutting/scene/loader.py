@@ -4,7 +4,7 @@ Every key has a type, a unit (in its name: ``_mm``, ``_m_s``, ``_K``, …), an a
 default or "required". Unknown keys, missing required keys, wrong types and out-of-range values
 raise :class:`SceneError` naming the key and the allowed range before any work starts, and so
 do scenes that would run to an empty or null result
-(:func:`~pfem_skfem.cutting.scene_meaning.check_meaning`). The shipped examples
+(:func:`~pfem_skfem.cutting.scene.loader.meaning.check_meaning`). The shipped examples
 (``validation/scenes/*.toml``, ``pfem_skfem/scenes/demo.toml``) comment every key.
 
 The scene is converted to the core's units (docs/physics.md §2: mm, s, N, MPa, K, t/mm³) here and only
@@ -20,11 +20,11 @@ from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 
-from ..material import AISI_4340, JohnsonCook
-from ..contact import Tool
-from .scene_error import SceneError
-from .scene_meaning import check_meaning
-from .scene_schema import REQUIRED, SCHEMA, Key
+from ...material import AISI_4340, JohnsonCook
+from ...contact import Tool
+from .errors import SceneError
+from .meaning import check_meaning
+from .schema import REQUIRED, SCHEMA, Key
 
 __all__ = ["SceneError", "Scene", "load_scene", "parse_scene", "demo_scene_path", "SCHEMA"]
 

@@ -1,4 +1,4 @@
-"""One remesh of a run's state: the fields of the schema (:mod:`.fields`) through the PFEM
+"""One remesh of a run's state: the fields of the schema (:mod:`.state_fields`) through the PFEM
 remeshing pipeline (:func:`pfem_skfem.pfem.remesh.remesh`) onto a new particle cloud and mesh.
 
 Units: mm, s, MPa, MPa/s.
@@ -10,11 +10,11 @@ import logging
 
 import numpy as np
 
-from ..contact import Tool
-from ..fem import State, volume_ratio_from_pressure
-from ..integrators import NumericalFailure
-from ..pfem import RemeshError, remesh
-from .fields import element_fields, nodal_fields, state_from_fields
+from ...contact import Tool
+from ...fem import State, volume_ratio_from_pressure
+from ...integrators import NumericalFailure
+from ...pfem import RemeshError, remesh
+from .state_fields import element_fields, nodal_fields, state_from_fields
 
 __all__ = ["remesh_state"]
 

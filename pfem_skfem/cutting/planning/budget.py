@@ -1,7 +1,7 @@
 """Checks of a scene before any work: what it means, what it costs, whether it fits in memory.
 
 :func:`~.scene_meaning.check_meaning` (what a scene means, called by
-:func:`~pfem_skfem.cutting.scene.parse_scene`) is re-exported here. :func:`estimate`
+:func:`~pfem_skfem.cutting.scene.loader.parse_scene`) is re-exported here. :func:`estimate`
 predicts the particles, steps, wall time and memory of a run, and :func:`preflight` refuses a run
 that would not fit in memory or, explicit, would take longer than a limit.
 
@@ -23,8 +23,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from .run_model import nominal_calibration, particles_at, predict
-from .scene import Scene, SceneError
-from .scene_meaning import check_formulation, check_meaning, scene_warnings  # noqa: F401  (re-exported)
+from ..scene import Scene, SceneError
+from ..scene import check_formulation, check_meaning, scene_warnings  # noqa: F401  (re-exported)
 
 __all__ = ["check_meaning", "scene_warnings", "estimate", "preflight", "Estimate", "TooLong",
            "OutOfMemory", "BYTES_PER_PARTICLE", "BASE_BYTES"]
@@ -60,11 +60,11 @@ class Estimate:
                  else f"{self.available_bytes / 1e9:.1f} GB available")
         return (f"estimate ({self.scheme}): {self.particles} particles ({self.particles_end:.0f} at "
                 f"the end), {self.steps} steps of {self.dt_s:.3g} s, wall time about "
-                f"{_duration(self.wall_s)} (nominal costs; `pfem-skfem plan` measures them)\n"
+                f"{format_duration(self.wall_s)} (nominal costs; `pfem-skfem plan` measures them)\n"
                 f"memory: about {self.memory_bytes / 1e9:.2f} GB ({avail})")
 
 
-def _duration(seconds: float) -> str:
+def format_duration(seconds: float) -> str:
     if seconds < 120:
         return f"{seconds:.0f} s"
     if seconds < 7200:
@@ -118,9 +118,9 @@ def estimate(scene: Scene, scheme: str | None = None) -> Estimate:
                           f"available: make [workpiece] length_mm/height_mm or [cut] travel_mm smaller, "
                           f"or [mesh] spacing_*_mm or h_min_mm larger")
     if scheme == "explicit":
-        from ..fem import Problem
-        from ..integrators import stable_time_step
-        from .setup import initial_cloud
+        from ...fem import Problem
+        from ...integrators import stable_time_step
+        from ..run import initial_cloud
 
         state, tri, _ = initial_cloud(scene)
         n = state.x.shape[0]
@@ -144,7 +144,7 @@ def preflight(scene: Scene, scheme: str | None = None, *, max_hours: float = 24.
     est = estimate(scene, scheme)
     if est.scheme == "explicit" and est.wall_s > 3600.0 * max_hours and not force:
         implicit = estimate(scene, "implicit")
-        raise TooLong(f"the explicit run is estimated at {_duration(est.wall_s)} ({est.steps} steps "
+        raise TooLong(f"the explicit run is estimated at {format_duration(est.wall_s)} ({est.steps} steps "
                       f"of {est.dt_s:.3g} s), above --max-hours {max_hours:g}: use --scheme implicit "
-                      f"(about {_duration(implicit.wall_s)}), or --force to run it anyway")
+                      f"(about {format_duration(implicit.wall_s)}), or --force to run it anyway")
     return est

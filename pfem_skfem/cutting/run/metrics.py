@@ -12,8 +12,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..fem import State
-from ..io import SUMMARY_UNITS, read_forces, round_to_resolution, run_metadata, steady_value, von_mises
+from ...fem import State
+from ...io import SUMMARY_UNITS, read_forces, round_to_resolution, run_metadata, steady_value, von_mises
 from .checkpoint import Counters
 from .chip import chip
 

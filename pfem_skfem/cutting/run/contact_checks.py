@@ -12,9 +12,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..contact import Tool, closest_facing_gap
-from ..fem import State
-from ..integrators import NumericalFailure
+from ...contact import Tool, closest_facing_gap
+from ...fem import State
+from ...integrators import NumericalFailure
 
 __all__ = ["check_tool_penetration", "check_self_contact"]
 

@@ -1,7 +1,7 @@
 """Run state on disk: the driver's counters and the resumable ``checkpoint.npz``.
 
 A checkpoint holds the mesh (triangles, boundary segments), every field of the state
-(:mod:`.fields`), the force log's low-pass filter state (``filter_zi``, when it has one) and, as
+(:mod:`.state_fields`), the force log's low-pass filter state (``filter_zi``, when it has one) and, as
 JSON, the time, step, time step, the driver's :class:`Counters`, the remesh cadence's quality
 threshold and the scheme: everything a resumed run needs to continue as the uninterrupted one. It is written atomically (a temporary file renamed over the old one), so a run killed while
 writing keeps the previous checkpoint.
@@ -17,8 +17,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..fem import State
-from .fields import pack_state, unpack_state
+from ...fem import State
+from .state_fields import pack_state, unpack_state
 
 __all__ = ["Counters", "RunFolderError", "prepare_run_folder", "write_checkpoint", "read_checkpoint",
            "metadata", "restore", "restore_predictor"]

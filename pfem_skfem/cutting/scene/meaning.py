@@ -1,17 +1,17 @@
 """What a scene means: refusals of scenes that validate key by key but would run to an empty or
 null result, and the warnings of scenes that run but deserve a loud note.
 
-:func:`check_meaning` (called by :func:`~pfem_skfem.cutting.scene.parse_scene`) refuses cadences
+:func:`check_meaning` (called by :func:`~pfem_skfem.cutting.scene.loader.parse_scene`) refuses cadences
 and windows beyond the travel, a material without strength at the start temperature, a tool that
 never reaches the workpiece, and a formulation the scheme does not have; :func:`scene_warnings`
-lists what runs but deserves a note. It takes a :class:`~pfem_skfem.cutting.scene.Scene` and never
+lists what runs but deserves a note. It takes a :class:`~pfem_skfem.cutting.scene.loader.Scene` and never
 imports that module (which calls it). Units: mm, K, MPa.
 """
 
 from __future__ import annotations
 
-from ..material import JohnsonCook
-from .scene_error import SceneError
+from ...material import JohnsonCook
+from .errors import SceneError
 
 __all__ = ["check_meaning", "check_formulation", "scene_warnings"]
 

@@ -11,8 +11,8 @@ import csv
 import json
 from pathlib import Path
 
-from .preflight import estimate
-from .study_case import adopted_row, case_state, read_case
+from ..planning import estimate
+from .case import adopted_row, case_state, read_case
 
 __all__ = ["collect", "write_tables", "estimate_case", "read_table", "COLUMNS"]
 

@@ -21,9 +21,9 @@ import os
 import sys
 from pathlib import Path
 
-from .study_case import THREAD_ENV, adopt_case, case_state, prepare_case, read_case, run_case
-from .study_file import Study, StudyError, load_study
-from .study_table import collect, estimate_case, read_table, write_tables
+from .case import THREAD_ENV, adopt_case, case_state, prepare_case, read_case, run_case
+from .file import Study, StudyError, load_study
+from .table import collect, estimate_case, read_table, write_tables
 
 __all__ = ["adopt_rows", "open_study", "plan", "run_study", "select_cases"]
 
@@ -53,8 +53,8 @@ def open_study(source: str | Path, out: str | Path | None = None) -> tuple[Study
 
 
 def _cases_from_folder(folder: Path):
-    from .scene import parse_scene
-    from .study_file import Case
+    from ..scene import parse_scene
+    from .file import Case
 
     cases = []
     for case_dir in sorted((folder / "cases").iterdir()) if (folder / "cases").is_dir() else []:

@@ -34,8 +34,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..fem import State, lumped_mass
-from ..integrators import NumericalFailure
+from ...fem import State, lumped_mass
+from ...integrators import NumericalFailure
 from .chip import chip_particles
 
 __all__ = ["chip_kinetic_ratio", "check"]

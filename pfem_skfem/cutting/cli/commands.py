@@ -1,6 +1,6 @@
 """Command-line entry point ``pfem-skfem`` (also ``python -m pfem_skfem``).
 
-Every input is checked before any work (:mod:`.scene`, :mod:`.preflight`, the output folder, the
+Every input is checked before any work (:mod:`.scene`, :mod:`..planning`, the output folder, the
 checkpoint of a resume); a refusal is one line naming what is wrong and what is allowed, with its
 own exit code (:data:`EXIT_CODES`). A failure after the start is one line too, never a traceback.
 """
@@ -45,7 +45,7 @@ class OutputError(OSError):
 
 
 def _version() -> str:
-    from .. import __version__
+    from ... import __version__
     return __version__
 
 
@@ -83,7 +83,7 @@ def _parser() -> argparse.ArgumentParser:
     n.add_argument("--tolerance", type=float, default=2.0, metavar="PCT",
                    help="error allowed in F_c and F_f against the converged reference, %% (default 2)")
     n.add_argument("--json", action="store_true", help="print the plan as JSON")
-    from .study_cli import add_parser as add_study
+    from .study import add_parser as add_study
     add_study(sub)
     return p
 
@@ -93,8 +93,8 @@ def _plan(args) -> int:
     import csv
     import json
 
-    from .plan import describe, plan
-    from .scene import load_scene
+    from ..planning import describe, plan
+    from ..scene import load_scene
 
     if not (0.0 < args.tolerance <= 100.0):
         raise InputError(f"--tolerance = {args.tolerance:g} must be > 0 and <= 100 (percent)")
@@ -121,11 +121,11 @@ def main(argv: list[str] | None = None) -> int:
         parser.print_help()
         return 0
     if args.command == "study":
-        from .study_cli import command as study_command
+        from .study import command as study_command
         return study_command(args)
-    from .preflight import OutOfMemory, TooLong
-    from .run import RunFailure, RunFolderError
-    from .scene import SceneError
+    from ..planning import OutOfMemory, TooLong
+    from ..run import RunFailure, RunFolderError
+    from ..scene import SceneError
 
     # before the start: everything refused here is the input's fault
     try:
@@ -174,14 +174,14 @@ def _error(code: int, message: str) -> int:
 
 
 def _warn(scene) -> None:
-    from .scene_meaning import scene_warnings
+    from ..scene import scene_warnings
     for text in scene_warnings(scene):
         print(f"pfem-skfem: warning: {text}", file=sys.stderr)
 
 
 def _check(args) -> int:
-    from .preflight import estimate
-    from .scene import load_scene
+    from ..planning import estimate
+    from ..scene import load_scene
 
     scene = load_scene(args.scene, args.scheme)
     scheme = scene["scheme"]["name"]
@@ -199,9 +199,9 @@ def _check(args) -> int:
 
 def _prepare_run(args):
     """Validate scene, options and output folder; return (out, start) with start() the run."""
-    from .preflight import preflight
-    from .launch import run_scene
-    from .scene import demo_scene_path, load_scene
+    from ..planning import preflight
+    from ..run import run_scene
+    from ..scene import demo_scene_path, load_scene
 
     scene = load_scene(args.scene or demo_scene_path(), args.scheme)
     scheme = scene["scheme"]["name"]
@@ -233,9 +233,9 @@ def _check_writable(out: Path) -> None:
 
 def _prepare_resume(args):
     """Validate the run folder and its checkpoint; return (out, start) with start() the run."""
-    from . import checkpoint
-    from .launch import resume_run
-    from .scene import parse_scene
+    from ..run import checkpoint
+    from ..run import resume_run
+    from ..scene import parse_scene
 
     out = Path(args.dir)
     if not out.is_dir():
@@ -265,9 +265,9 @@ def _plot(args) -> int:
     if not run_dir.is_dir():
         raise InputError(f"run folder not found: {run_dir}")
     try:
-        from .replot import plot_run
+        from ..run import plot_run
     except ImportError:
-        raise InputError("this version of pfem_skfem has no pfem_skfem.cutting.replot.plot_run") from None
+        raise InputError("this version of pfem_skfem has no pfem_skfem.cutting.run.replot.plot_run") from None
     try:
         written = plot_run(run_dir, frame=args.frame)
     except FileNotFoundError as err:

@@ -8,15 +8,15 @@ import json
 import logging
 from pathlib import Path
 
-from ..integrators import NumericalFailure
+from ...integrators import NumericalFailure
 from . import checkpoint
 from .checkpoint import RunFolderError
-from .run import CuttingRun, RunFailure
-from .scene import Scene, parse_scene
+from .driver import CuttingRun, RunFailure
+from ..scene import Scene, parse_scene
 
 __all__ = ["run_scene", "resume_run"]
 
-log = logging.getLogger("pfem_skfem.cutting.run")
+log = logging.getLogger("pfem_skfem.cutting.run.driver")
 
 
 def run_scene(scene: Scene, out_dir: str | Path, *, scheme: str | None = None, progress: bool = True,

@@ -30,7 +30,7 @@ import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .scene import Scene, SceneError, load_scene, parse_scene
+from ..scene import Scene, SceneError, load_scene, parse_scene
 
 __all__ = ["Case", "Study", "StudyError", "load_study"]
 

@@ -1,6 +1,6 @@
 """Redraw the plots of a saved run from its files: ``forces.png`` and ``fields.png`` of any frame.
 
-A run folder holds everything needed (:mod:`pfem_skfem.cutting.run`): ``forces.csv``, the frames
+A run folder holds everything needed (:mod:`pfem_skfem.cutting.run.driver`): ``forces.csv``, the frames
 listed in ``frames/frame.pvd`` (read back with meshio), and ``scene.toml`` for the tool (its
 position at the frame's time), the depth of cut (the zoom) and the steady window. Nothing is
 re-run, so a plot can be redrawn while a long run goes on or after its plotting was skipped.
@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..io import plot_field_data, plot_forces
+from ...io import plot_field_data, plot_forces
 
 __all__ = ["frame_files", "plot_run", "read_frame"]
 
@@ -54,7 +54,7 @@ def plot_run(run_dir, frame: int | None = None, *, out_dir=None, forces: bool = 
     forces : bool
         Also redraw ``forces.png`` from ``forces.csv`` (skipped if the run has no force log).
     fields : sequence of str
-        Field names of the panels (:data:`~pfem_skfem.io.fields.FIELDS`).
+        Field names of the panels (:data:`~pfem_skfem.io.frame_fields.FIELDS`).
 
     Returns
     -------
@@ -69,7 +69,7 @@ def plot_run(run_dir, frame: int | None = None, *, out_dir=None, forces: bool = 
     IndexError
         ``frame`` outside the listed frames.
     """
-    from .scene import parse_scene
+    from ..scene import parse_scene
 
     run = Path(run_dir)
     out = run if out_dir is None else Path(out_dir)

@@ -36,7 +36,7 @@ def code_revision() -> str:
     machines and sessions (``--adopt``); this says which code made each."""
     import subprocess
 
-    from .. import __version__
+    from ... import __version__
 
     root = Path(__file__).resolve().parents[2]
     try:
@@ -122,9 +122,9 @@ def run_case(case_dir: str, retry_failed: bool = False) -> dict:
     recorded with its named cause in ``case.json`` and returned, never raised, so that one failing
     case does not stop the others. Returns ``{"name", "state", "cause"}``.
     """
-    from .launch import resume_run
-    from .run import CuttingRun, RunFailure
-    from .scene import parse_scene
+    from ..run import resume_run
+    from ..run import CuttingRun, RunFailure
+    from ..scene import parse_scene
 
     os.environ.update(THREAD_ENV)
     case_dir = Path(case_dir)

@@ -1,0 +1,24 @@
+"""One run of a scene: the driver and what it builds, measures and writes.
+
+* :mod:`.setup` — what a run builds from its scene: the first cloud, the tool contact, the
+  remeshing options, and per mesh the problem, supports and integrator;
+* :mod:`.driver` — :class:`CuttingRun`, the loop of steps, remeshing, output and checkpoints;
+* :mod:`.launch` — :func:`run_scene` and :func:`resume_run`, which start or continue one;
+* :mod:`.state_fields` — the field schema of a run's state (element and nodal fields);
+* :mod:`.remeshing` — one remesh of the run's state through the PFEM pipeline;
+* :mod:`.checkpoint` — the run folder, the driver's counters and the resumable ``checkpoint.npz``;
+* :mod:`.contact_checks`, :mod:`.inertia_guard` — the checks at every remesh and frame;
+* :mod:`.chip`, :mod:`.metrics` — the chip's measures; steady forces, maxima and the summary;
+* :mod:`.replot` — the plots of a saved run redrawn from its files.
+"""
+
+from .checkpoint import Counters, RunFolderError, prepare_run_folder, read_checkpoint, restore
+from .chip import FACE_LAYER, chip_of_checkpoint, chip_particles, chip_thickness
+from .driver import CuttingRun, RunFailure
+from .launch import resume_run, run_scene
+from .replot import plot_run
+from .setup import initial_cloud, remesh_options, tool_contact
+
+__all__ = ["chip_of_checkpoint", "chip_particles", "chip_thickness", "Counters", "CuttingRun",
+           "FACE_LAYER", "initial_cloud", "plot_run", "remesh_options", "prepare_run_folder", "read_checkpoint", "restore", "resume_run",
+           "run_scene", "RunFailure", "RunFolderError", "tool_contact"]
