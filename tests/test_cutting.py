@@ -151,22 +151,24 @@ def test_interrupted_run_resumes_to_the_same_result(tmp_path, scheme):
     np.testing.assert_allclose(fb["Fc_N_per_mm"], fa["Fc_N_per_mm"], rtol=1e-9, atol=1e-9)
 
 
-class _TooLargeStep(CuttingRun):
-    """A run whose explicit step is 1.5× the global stable limit of every mesh."""
+def test_numerical_failure_stops_with_the_last_good_state_on_disk(tmp_path, monkeypatch):
+    """An explicit step above the stable limit (1.5× the global limit of every mesh, by the stable
+    step the run's set-up receives) is caught (energy balance, inversion or NaN; one rescue remesh
+    is allowed per interval, then the run stops): cause and step named, non-zero CLI exit, last
+    good state saved."""
+    import dataclasses
+    from pfem_skfem.cutting.run import setup
 
-    def _build_mesh_objects(self):
-        super()._build_mesh_objects()
-        self.dt = 1.5 * self.stable.global_ / self.scene.data["explicit"]["cfl"]
-        self.integrator.dt = self.dt
+    real = setup.stable_time_step
 
+    def too_large(problem, x, cfl, **kw):
+        est = real(problem, x, cfl=cfl, **kw)
+        return dataclasses.replace(est, used=1.5 * est.global_ / cfl)
 
-def test_numerical_failure_stops_with_the_last_good_state_on_disk(tmp_path):
-    """An explicit step above the stable limit is caught (energy balance, inversion or NaN; one
-    rescue remesh is allowed per interval, then the run stops): cause and step named, non-zero
-    CLI exit, last good state saved."""
+    monkeypatch.setattr(setup, "stable_time_step", too_large)
     out = tmp_path / "bad"
     with pytest.raises(RunFailure, match=r"energy balance|inverted|non-finite") as err:
-        _TooLargeStep(_tiny_scene(travel=0.02, scheme="explicit"), out, progress=False).run()
+        CuttingRun(_tiny_scene(travel=0.02, scheme="explicit"), out, progress=False).run()
     assert "step" in str(err.value)
     summary = json.loads((out / "summary.json").read_text())
     assert summary["status"].startswith("failed")
@@ -176,6 +178,7 @@ def test_numerical_failure_stops_with_the_last_good_state_on_disk(tmp_path):
     assert (out / "failure.vtu").is_file()
     # the last good state is a valid start: resuming (on a fresh mesh of it, at the stable step
     # the plain driver takes) finishes the cut
+    monkeypatch.undo()
     resumed = resume_run(out, progress=False)
     assert resumed["status"] == "completed" and not (out / "FAILED.txt").exists()
 

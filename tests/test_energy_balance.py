@@ -25,7 +25,7 @@ def _drive(balance, ke_of_step, contact_step, nsteps):
         fc = np.zeros((N, 2))
         if k >= contact_step:
             fc[0, 1] = 1.0
-        balance.check(SimpleNamespace(t=k * 1e-9, step=k), ke_of_step(k), fc)
+        balance.check(SimpleNamespace(t=k * 1e-9, step=k, dt=1e-9), ke_of_step(k), fc)
         balance.add_work(0.0, E(k + 1) - E(k), np.zeros((N, 2)), fc)
 
 
@@ -36,7 +36,7 @@ def test_first_contact_transient_is_not_judged():
     # first contact is a sudden start, like step 1
     def ke(k):
         return E(k) * (1.0 + (0.1 * np.exp(-1.2 * (k - 135)) if k >= 135 else 0.0))
-    b = EnergyBalance(0.0, (N, 2), 0.05, 0.0, 1e-9)
+    b = EnergyBalance(0.0, (N, 2), 0.05, 0.0)
     _drive(b, ke, contact_step=134, nsteps=200)
     assert b.steps == 200
     assert abs(b.last[1]) < 1e-6 * b.last[2]          # balanced again
@@ -46,7 +46,7 @@ def test_growing_imbalance_after_the_window_still_stops():
     # an unstable mode after first contact: the kinetic energy outgrows the work exponentially
     def ke(k):
         return E(k) * 1.3 ** (k - 134)
-    b = EnergyBalance(0.0, (N, 2), 0.05, 0.0, 1e-9)
+    b = EnergyBalance(0.0, (N, 2), 0.05, 0.0)
     with pytest.raises(NumericalFailure) as err:
         _drive(b, ke, contact_step=134, nsteps=200)
     assert err.value.kind == "energy"
@@ -58,12 +58,12 @@ def test_no_window_at_a_later_contact_on_a_new_mesh():
     # impact (one step unjudged), not a start; an imbalance of 10 % of the floor stops the run
     def ke(k):
         return 0.0 if k < 50 else 1e-7
-    b = EnergyBalance(0.0, (N, 2), 0.05, 1e-6, 1e-9)
+    b = EnergyBalance(0.0, (N, 2), 0.05, 1e-6)
     with pytest.raises(NumericalFailure) as err:
         for k in range(1, 81):
             fc = np.zeros((N, 2))
             if k >= 50:
                 fc[0, 1] = 1.0
-            b.check(SimpleNamespace(t=k * 1e-9, step=k), ke(k), fc)
+            b.check(SimpleNamespace(t=k * 1e-9, step=k, dt=1e-9), ke(k), fc)
             b.add_work(0.0, 0.0, np.zeros((N, 2)), fc)
     assert err.value.step == 51

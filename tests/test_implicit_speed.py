@@ -124,22 +124,23 @@ def test_predictor_increment_is_carried_over_a_remesh(tmp_path):
     sys.path.insert(0, str(Path(__file__).parent))
     from test_resume import coarse_scene
     from pfem_skfem.cutting import CuttingRun
+    from pfem_skfem.integrators import CarriedIncrement
 
     run = CuttingRun(coarse_scene("implicit", travel=0.01), tmp_path / "cut", progress=False)
     remeshes = run.c.remeshes
     before = None
     for _ in range(40):
         run._advance()                   # the step, then (_after_step) the remesh when it is due
-        last = run.integrator.last_increment(run.state)
-        before = (run.state.step, {tuple(k): (d, p) for k, d, p in zip(run.x0, last[1], last[2])},
-                  last[0])
+        last = run.integrator.carried_increment(run.state)
+        before = (run.state.step, {tuple(k): (d, p) for k, d, p in zip(run.x0, last.du, last.dp)},
+                  last.h)
         run._after_step()
         if run.c.remeshes > remeshes:
             break
     assert run.c.remeshes > remeshes and before is not None and before[0] == run.state.step
-    carried = run.integrator.last_increment(run.state)
-    assert carried is not None and carried[0] == before[2]
-    h, du, dp = carried
+    carried = run.integrator.carried_increment(run.state)
+    assert carried is not None and carried.h == before[2]
+    h, du, dp = carried.h, carried.du, carried.dp
     assert du.shape == run.state.x.shape and dp.shape == run.state.p.shape
     survived = [i for i, k in enumerate(map(tuple, run.x0)) if k in before[1]]
     assert len(survived) > 0.9 * run.state.x.shape[0]
@@ -148,4 +149,4 @@ def test_predictor_increment_is_carried_over_a_remesh(tmp_path):
         assert np.array_equal(du[i], d_old) and dp[i] == p_old
     assert np.abs(du).max() > 0.0
     with pytest.raises(ValueError, match="du must be"):
-        run.integrator.seed_increment(run.state, h, du[:-1], dp)
+        run.integrator.seed_increment(run.state, CarriedIncrement(h, du[:-1], dp))

@@ -544,3 +544,17 @@ def test_adiabatic_heat_keeps_the_plastic_heat_where_it_is_made(scheme):
         heat = ImplicitHeat(prob, s0, prob.reference_volumes(s0), tol=1e-12)
         T, _ = heat.solve(s0.T, points, h, lambda Te: (r, np.zeros_like(r)))
     np.testing.assert_allclose(T - s0.T, r[0] * h / mat.rho_cp, rtol=1e-10)
+
+
+def test_equal_substeps_covers_the_interval_in_the_fewest_steps_of_at_most_the_step():
+    """The split of a driver's interval: k steps for up to k·step (1 + 1e-9), so the driver's
+    round-off (and its factor 1 + 1e-12 on the last interval) never adds a sliver step."""
+    from pfem_skfem.integrators import equal_substeps
+    dt = 4e-7
+    assert equal_substeps(dt, dt) == (1, dt)
+    assert equal_substeps(0.3 * dt, dt) == (1, 0.3 * dt)
+    assert equal_substeps(2 * dt * (1 + 1e-12), dt)[0] == 2
+    n, h = equal_substeps(1.5 * dt, dt)
+    assert n == 2 and h == pytest.approx(0.75 * dt, rel=1e-15)
+    n, h = equal_substeps(3.00001 * dt, dt)
+    assert n == 4 and n * h == pytest.approx(3.00001 * dt, rel=1e-15) and h <= dt

@@ -22,13 +22,12 @@ from test_resume import coarse_scene  # noqa: E402
 
 
 class _StepLog(CuttingRun):
-    """Records the size of every step (s) and the step the run would take by default."""
+    """Records the size of every step (s) and the step the integrator would take by default."""
 
-    def _advance(self):
+    def _sample_force(self, s):
         self.steps_taken = getattr(self, "steps_taken", [])
-        t0, dt = self.state.t, self.dt
-        super()._advance()
-        self.steps_taken.append((self.state.t - t0, dt))
+        self.steps_taken.append((s.dt, self.integrator.step_size))
+        super()._sample_force(s)
 
 
 @pytest.mark.parametrize("travel", [0.005, 0.01, 0.013, 0.03])

@@ -8,6 +8,7 @@ from matplotlib.path import Path
 from scipy.spatial import cKDTree
 
 from pfem_skfem.contact import Region, Tool
+from tool_oracle import closest_reference
 
 N_SAMPLES = 200_000
 
@@ -163,9 +164,9 @@ def test_compiled_closest_equals_numpy_reference(tool):
     for t in (tool, tool.moved(-1.234567, 0.1)):
         pts = np.vstack([t.centre + rng.uniform(-0.12, 0.12, size=(4000, 2)),
                          t.centre + rng.uniform(-0.4, 1.6 * t.length, size=(4000, 2)),
-                         t.closest_reference(t.centre + rng.uniform(-0.1, 1.2, (500, 2)))[3]])
+                         closest_reference(t, t.centre + rng.uniform(-0.1, 1.2, (500, 2)))[3]])
         g, region, n, q = t.closest(pts)
-        g_ref, region_ref, n_ref, q_ref = t.closest_reference(pts)
+        g_ref, region_ref, n_ref, q_ref = closest_reference(t, pts)
         # coordinates are O(1) mm: round-off of the face ends and of the dot products is a few ulp
         np.testing.assert_allclose(g, g_ref, rtol=0, atol=1e-14)
         np.testing.assert_allclose(q, q_ref, rtol=0, atol=1e-14)

@@ -274,7 +274,7 @@ def work(case: Case, out: Path) -> dict:
 def _work(case: Case, out: Path, res: dict) -> None:
     from pfem_skfem.cutting import CuttingRun, RunFailure, SceneError, parse_scene
     from pfem_skfem.cutting.planning.budget import TooLong, OutOfMemory, preflight
-    from pfem_skfem.cutting.scene.loader.meaning import scene_warnings
+    from pfem_skfem.cutting.scene.meaning import scene_warnings
     from pfem_skfem.integrators import NumericalFailure
 
     try:

@@ -3,7 +3,7 @@
 The paper's penalty (Eq. 86, docs/physics.md §6) makes the contact force a function of κ, and with
 κ = m/h² of the time step; the augmented Lagrangian (Simo & Laursen 1992) adds per-node multipliers
 λ updated between Newton solves (:func:`uzawa_update`) until the gap is within a tolerance, so the
-force is that of the constraint whatever κ (issue 17).
+force is that of the constraint whatever κ.
 
 Conventions of the whole contact package: ``x`` nodal positions (mm), shape (n, 2); ``g`` signed
 distance to the tool (mm, :meth:`pfem_skfem.contact.tool.Tool.closest`), **negative = penetration**;

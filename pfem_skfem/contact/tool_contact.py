@@ -35,7 +35,7 @@ def tool_forces(contact_force_on_workpiece):
     """
     f = np.asarray(contact_force_on_workpiece, dtype=float).reshape(-1, 2)
     # one column at a time: numpy's sum(axis=0) of an (n, 2) array loops over n rows of two
-    # (105 against 6 µs at 5.3k particles, issue 11: 5 % of an explicit step)
+    # (105 against 6 µs at 5.3k particles: 5 % of an explicit step)
     return -float(f[:, 0].sum()), -float(f[:, 1].sum())
 
 

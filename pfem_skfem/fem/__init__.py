@@ -19,12 +19,13 @@ from .problem import FORMULATIONS, Dirichlet, Problem, State, ThermalDirichlet
 from .kinematics import (conduction_into, element_gradients, gradients_into, internal_force_into,
                          lumped_mass, scalar_load_into)
 from .element_matrices import elastic_moduli, element_conductivity, element_stiffness
-from .pressure import volume_ratio_from_pressure, volumetric_load
+from .pressure import pressure_matrix, volume_ratio_from_pressure, volumetric_load
+from .quadrature_fields import particle_bases
 
 __all__ = [
     "NodalPressure", "lumped_pressure_mass", "FORMULATIONS",
     "conduction_into", "Dirichlet", "elastic_moduli", "element_conductivity", "element_gradients",
-    "element_stiffness", "gradients_into", "internal_force_into", "lumped_mass", "Problem",
+    "element_stiffness", "gradients_into", "internal_force_into", "lumped_mass", "particle_bases", "pressure_matrix", "Problem",
     "scalar_load_into", "State", "ThermalDirichlet", "volume_ratio_from_pressure",
     "volumetric_load"
 ]

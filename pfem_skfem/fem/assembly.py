@@ -96,7 +96,7 @@ class FixedPattern:
         local[order] = np.arange(order.size)
         self.local = local
         le = np.ascontiguousarray(local[edofs])             # (ne, k)
-        # compiled (issue 11): the sort of all ne k² (row, column) keys took 23 ms of each of the
+        # compiled: the sort of all ne k² (row, column) keys took 23 ms of each of the
         # three patterns an implicit mesh builds; per column only its ~25 rows are sorted
         indptr, indices, scatter = _csc_pattern(le, self.n)
         self.scatter = scatter

@@ -6,7 +6,7 @@ Intel MKL PARDISO, reached through ``pypardiso``'s ctypes binding of ``mkl_rt``,
 analysis (phase 11: METIS order, symbolic factorization) from the numerical factorization (22) and
 the solve (33), so a pattern is analysed once and every iteration pays only 22 + 33. Measured on the
 u–p matrix of the 5.4k-particle cut (≈16k unknowns): PARDISO 17.7 ms against SuperLU's 42.3 ms per
-factorization (issue 11).
+factorization.
 
 ``method``:
 

@@ -60,7 +60,7 @@ def compose(A: np.ndarray, B: np.ndarray) -> np.ndarray:
     """A_e B_e for stacks of 2×2 matrices (nelem, 2, 2), e.g. f = F_{n+1} F_n⁻¹.
 
     Written out per entry: the same sums in the same order as ``einsum("eij,ejk->eik")``, bit for
-    bit, at a tenth of its cost on 10k elements (0.18 against 1.9 ms; issue 11)."""
+    bit, at a tenth of its cost on 10k elements (0.18 against 1.9 ms)."""
     out = np.empty(np.broadcast_shapes(A.shape, B.shape))
     a00, a01, a10, a11 = A[:, 0, 0], A[:, 0, 1], A[:, 1, 0], A[:, 1, 1]
     b00, b01, b10, b11 = B[:, 0, 0], B[:, 0, 1], B[:, 1, 0], B[:, 1, 1]

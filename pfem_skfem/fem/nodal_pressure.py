@@ -27,6 +27,7 @@ import numpy as np
 from . import forms
 from .kinematics import lumped_mass
 from .pressure import volumetric_load
+from .quadrature_fields import particle_bases
 
 __all__ = ["NodalPressure", "lumped_pressure_mass"]
 
@@ -59,9 +60,8 @@ class NodalPressure:
         self.nnodes = state.x.shape[0]
         kappa = problem.material.kappa
         if assembly == "forms":
-            from .pressure import _mesh
 
-            bases = forms.build_bases(_mesh(state.x, t))
+            bases = particle_bases(state.x, t)
             M = forms.pressure_mass(bases, kappa, J=state.material.J)
             self.lumped = np.asarray(M.sum(axis=1)).ravel()
         else:

@@ -15,23 +15,18 @@ from __future__ import annotations
 import numba
 import numpy as np
 import scipy.sparse.linalg as spla
-from skfem import MeshTri
 
 from . import forms, kinematics
+from .quadrature_fields import FormBases, particle_bases
 
 __all__ = ["PressureProjection", "pressure_matrix", "volumetric_load", "volume_ratio_from_pressure"]
 
 
-def _mesh(x: np.ndarray, t: np.ndarray) -> MeshTri:
-    return MeshTri(np.ascontiguousarray(x.T), np.ascontiguousarray(t.T), sort_t=False)
-
-
-def pressure_matrix(x: np.ndarray, t: np.ndarray, J: np.ndarray, kappa: float, G: float,
-                    alpha: float = 1.0):
-    """M_p + M_stab (mm²/MPa) on the mesh at positions ``x`` with total volume ratio ``J`` per element."""
-    bases = forms.build_bases(_mesh(x, t))
-    return (forms.pressure_mass(bases, kappa, J=J)
-            + forms.stabilization_matrix(bases, G, J=J, alpha=alpha)).tocsc()
+def pressure_matrix(bases: FormBases, J: np.ndarray, kappa: float, G: float, alpha: float = 1.0):
+    """M_p + M_stab (mm²/MPa, Eq. 35b) on the mesh of ``bases`` with total volume ratio ``J`` per
+    element: the pressure mass of the mixed element and its PPP stabilization (sparse, in the
+    format the forms assemble; a caller converts it to the one its solver or product needs)."""
+    return forms.pressure_mass(bases, kappa, J=J) + forms.stabilization_matrix(bases, G, J=J, alpha=alpha)
 
 
 def volumetric_load(dV0: np.ndarray, t: np.ndarray, J: np.ndarray, nnodes: int) -> np.ndarray:
@@ -55,8 +50,8 @@ class PressureProjection:
         self.t = t
         self.dV0 = dV0
         self.nnodes = state.x.shape[0]
-        self.matrix = pressure_matrix(state.x, t, state.material.J, mat.kappa, mat.mu,
-                                      problem.stabilization_alpha)
+        self.matrix = pressure_matrix(particle_bases(state.x, t), state.material.J, mat.kappa, mat.mu,
+                                      problem.stabilization_alpha).tocsc()
         # SymmetricMode: the diagonal is taken as pivot (no row interchanges) on the symmetric
         # order — the matrix is symmetric positive definite, so the same order and solution; on
         # the 5.4k-particle cut mesh the factorization goes 49 → 12 ms and a solve 0.77 → 0.28 ms

@@ -20,7 +20,7 @@ import numpy as np
 from numpy import ndarray
 from skfem import Basis, ElementTriP1, ElementVector, MeshTri
 
-__all__ = ["centroid_rule", "FormBases", "build_bases", "element_field", "stress_field",
+__all__ = ["centroid_rule", "FormBases", "build_bases", "particle_bases", "element_field", "stress_field",
            "moduli_field", "deformation_field"]
 
 
@@ -73,6 +73,13 @@ class FormBases:
     @property
     def nnodes(self) -> int:
         return self.mesh.p.shape[1]
+
+
+def particle_bases(x: ndarray, t: ndarray) -> FormBases:
+    """The :class:`FormBases` of the particles ``x`` (nnodes, 2) mm and triangles ``t`` (nelem, 3),
+    counter-clockwise; the mesh is not sorted (``sort_t=False``: an inverted element stays
+    visible, and element order matches the state's element fields)."""
+    return build_bases(MeshTri(np.ascontiguousarray(x.T), np.ascontiguousarray(t.T), sort_t=False))
 
 
 def build_bases(mesh: MeshTri) -> FormBases:

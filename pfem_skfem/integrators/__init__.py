@@ -1,5 +1,6 @@
 """Time integrators over one mesh, as generators of states (docs/physics.md §5–6).
 
+* :mod:`.base` — :class:`TimeIntegrator`, the one interface of both schemes (``advance(state, h)``);
 * :mod:`.explicit` — central differences with the mixed pressure solve;
 * :mod:`.explicit_kernels` — the fused compiled passes of one explicit step;
 * :mod:`.stable_step` — the stable steps of the explicit scheme and of its heat equation;
@@ -17,6 +18,7 @@ Units: mm, s, N, MPa, K, mJ.
 """
 
 from .failure import FAILURE_KINDS, NumericalFailure
+from .base import CarriedIncrement, TimeIntegrator, equal_substeps
 from .stable_step import StableStep, stable_time_step
 from .explicit import ExplicitIntegrator
 from .newton import NewtonOptions
@@ -26,7 +28,7 @@ from .thermal import ASSEMBLIES, ExplicitHeat, ImplicitHeat
 from .energy import hyperelastic_energy, kinetic_energy_consistent, reaction
 
 __all__ = [
-    "ASSEMBLIES", "ExplicitHeat", "ExplicitIntegrator", "FAILURE_KINDS", "hyperelastic_energy",
+    "ASSEMBLIES", "CarriedIncrement", "equal_substeps", "ExplicitHeat", "ExplicitIntegrator", "FAILURE_KINDS", "hyperelastic_energy",
     "ImplicitHeat", "ImplicitIntegrator", "kinetic_energy_consistent", "NewtonOptions",
-    "NumericalFailure", "reaction", "StableStep", "stable_time_step"
+    "NumericalFailure", "reaction", "StableStep", "stable_time_step", "TimeIntegrator"
 ]

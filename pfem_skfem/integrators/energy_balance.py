@@ -31,17 +31,14 @@ class EnergyBalance:
         tol of the check (0.05 = 5 %).
     scale_floor
         Lower bound (mJ) of the energy scale (see :meth:`check`).
-    dt
-        The step (s), for the message only.
     """
 
-    def __init__(self, ke0: float, x_shape, tolerance: float, scale_floor: float, dt: float):
+    def __init__(self, ke0: float, x_shape, tolerance: float, scale_floor: float):
         if not scale_floor >= 0.0:
             raise ValueError(f"energy_scale_floor must be >= 0 mJ, got {scale_floor}")
         self.ke0 = ke0
         self.tolerance = tolerance
         self.scale_floor = float(scale_floor)
-        self.dt = dt
         self.w_int = 0.0
         self.w_ext = 0.0
         self.w_contact = 0.0
@@ -101,7 +98,7 @@ class EnergyBalance:
             raise NumericalFailure(
                 f"energy balance violated: |ΔKE + W_int − W_ext| = {imbalance:.3e} mJ is "
                 f"{imbalance / scale:.1%} of the largest energy term (tolerance "
-                f"{self.tolerance:.0%}); the time step {self.dt:.3e} s is probably above "
+                f"{self.tolerance:.0%}); the time step {s.dt:.3e} s is probably above "
                 f"the stable step", kind="energy", step=s.step, time=s.t, last_good=s)
 
 

@@ -53,14 +53,14 @@ from typing import Iterator, Protocol
 
 import numpy as np
 
-from ..fem import Problem, State, forms, kinematics, lumped_mass
+from ..fem import Problem, State, forms, kinematics, lumped_mass, particle_bases
 from ..fem import NodalPressure
 from ..fem import pressure as pressure_ops
-from ..fem.pressure import _mesh
 from ..material import (SIGMA_IRREDUCIBLE, SIGMA_NONE, MaterialState, ReturnMappingWorkspace,
                         mixed_cauchy, return_mapping)
 from . import explicit_kernels as kernels
 from . import thermal as thermal_ops
+from .base import TimeIntegrator, equal_substeps
 from .energy_balance import EnergyBalance
 from .failure import NumericalFailure
 # the stable step belongs with the scheme for its users (explicit.stable_time_step(...))
@@ -84,10 +84,12 @@ class ExplicitContact(Protocol):
         ...
 
 
-class ExplicitIntegrator:
+class ExplicitIntegrator(TimeIntegrator):
     """Central-difference stepper on one mesh; everything mesh-dependent is built in ``__init__``.
 
     Use :func:`evolve` for the generator interface. After a remesh, build a new integrator.
+    The step size ``dt`` (s) is the integrator's own (:attr:`step_size`); :meth:`advance` covers
+    any interval in equal steps of at most ``dt``, :meth:`step` takes one step of ``dt``.
 
     Parameters
     ----------
@@ -114,7 +116,7 @@ class ExplicitIntegrator:
         self.mass_scaling = float(mass_scaling)
         self.assembly = thermal_ops.check_assembly(assembly)
         self.problem = problem
-        self.dt = float(dt)
+        self._dt = float(dt)
         self.contact = contact
         self.lagged_pressure = lagged_pressure
         t = problem.triangles
@@ -129,7 +131,7 @@ class ExplicitIntegrator:
             self.mass = lumped_mass(self.dV0, t, rho, self.nnodes)
         else:
             # bases on the start positions X; every form gets F = ∂x/∂X
-            self.bases = forms.build_bases(_mesh(state.x, t))
+            self.bases = particle_bases(state.x, t)
             self._grads_X = kinematics.element_gradients(state.x, t)[0]
             self.mass = forms.lumped_mass(self.bases, rho / state.material.J)[1]
         self.free = np.ones(2 * self.nnodes, dtype=bool)
@@ -149,7 +151,7 @@ class ExplicitIntegrator:
         self._f_int_prev = self._internal_force(state.x, state.stress)
         self._f_ext_prev = self._external_with_reaction(self._f_int_prev, self.mass[:, None] * self._b_scaled)
         self.balance = EnergyBalance(self.kinetic_energy(state.v), state.x.shape, energy_tolerance,
-                                     energy_scale_floor, self.dt)
+                                     energy_scale_floor)
         if self.assembly == "kernels":
             self._allocate_kernels(problem)
 
@@ -202,7 +204,7 @@ class ExplicitIntegrator:
 
     def _rate_guess(self, s: State):
         """The start state's plastic rate as the Newton start of the return mapping, if it is one
-        per element (issue 11: 7 instead of 11 sweeps a step on the 5.4k-particle cut of
+        per element (7 instead of 11 sweeps a step on the 5.4k-particle cut of
         ``benchmarks/bench_cut.py``)."""
         r = s.eps_p_rate
         if r is None or r.shape != (self.problem.nelem,):
@@ -237,14 +239,42 @@ class ExplicitIntegrator:
         tf[self.dir_dofs] = f_int.reshape(-1)[self.dir_dofs]
         return total
 
-    def step(self, s: State) -> State:
-        """Advance one step; raises :class:`NumericalFailure` on NaN, inversion or energy blow-up."""
-        return self._step_kernels(s) if self.assembly == "kernels" else self._step_forms(s)
+    #: an unstable step inverts elements on every new mesh: one rescue remesh per interval
+    repeat_rescue = False
+    #: an explicit step moves particles by ~1e-3 h_min: element quality is judged every 16 steps
+    quality_check_every = 16
 
-    def _step_forms(self, s: State) -> State:
+    @property
+    def step_size(self) -> float:
+        """The step (s) this integrator was built with (the stable step of its mesh, in a run)."""
+        return self._dt
+
+    def advance(self, s: State, h: float) -> list[State]:
+        """The states of covering ``h`` (s) in the fewest equal steps of at most :attr:`step_size`.
+
+        A driver hands the last interval of a cut, shorter than two steps, whole: it is split in
+        equal steps in (dt/2, dt] instead of a full step and a sliver. The kinematic contact
+        moves a node onto the tool with a_corr = −g/h², a velocity jump g/h: a last step of
+        1e-12 s after steps of 1e-9 s turns the residual gap into a kinetic energy 1000× too
+        large, and the energy balance stops the cut."""
+        n, hs = equal_substeps(h, self._dt)
+        out = []
+        for _ in range(n):
+            s = self._step(s, hs)
+            out.append(s)
+        return out
+
+    def step(self, s: State) -> State:
+        """One step of :attr:`step_size`; raises :class:`NumericalFailure` on NaN, inversion or
+        energy blow-up."""
+        return self._step(s, self._dt)
+
+    def _step(self, s: State, h: float) -> State:
+        return self._step_kernels(s, h) if self.assembly == "kernels" else self._step_forms(s, h)
+
+    def _step_forms(self, s: State, h: float) -> State:
         """The step with every operator from the scikit-fem forms (module docstring, steps 1–7)."""
         p = self.problem
-        h = self.dt
         t_new = s.t + h
         t = p.triangles
         x_n = s.x
@@ -308,37 +338,70 @@ class ExplicitIntegrator:
         self.balance.add_work(dw_int, dw_ext, du, contact_force)
         return new
 
-    def _step_kernels(self, s: State) -> State:
+    def _step_kernels(self, s: State, h: float) -> State:
         """The same step as :meth:`_step_forms`, in compiled passes over preallocated arrays."""
-        p = self.problem
-        h = self.dt
+        p, nn = self.problem, self.nnodes
         t_new = s.t + h
-        t = p.triangles
-        ne, nn = p.nelem, self.nnodes
-        x_n = s.x
-        dirs = self._dir_dofs
         # 1. predictor (Eq. 70) and v_n + h/2 a_n
-        x_new = np.empty((nn, 2))
-        v_half = self._v_half
-        kernels.explicit_predictor(x_n, s.v, s.a, h, dirs, self._dirichlet_velocity(s.t + 0.5 * h),
-                                      x_new, v_half)
+        x_new, v_half = np.empty((nn, 2)), self._v_half
+        kernels.explicit_predictor(s.x, s.v, s.a, h, self._dir_dofs, self._dirichlet_velocity(s.t + 0.5 * h),
+                                   x_new, v_half)
         # 2. contact correction of the prediction (Sect. 6); energy balance of state n
         x_new, v_half, contact_force = self._contact(s, x_new, v_half, h, t_new)
         # 3. gradients, f and return mapping at θ_n; F_vol of J_{n+1} (mixed)
+        material, sigma, rate, heat, power = self._return_mapping_kernels(s, x_new, h)
+        # 4. pressure of u_{n+1} (Eq. 74) before the acceleration, or the lagged one
+        p_new = self.pressure.solve_load(self._f_vol) if p.mixed and not self.lagged_pressure else s.p
+        # 5.–6. stress, internal force, acceleration (Eq. 72), velocity (Eq. 73)
+        f_int = self._f_int_bufs[1] if self._f_int_prev is self._f_int_bufs[0] else self._f_int_bufs[0]
+        a_new, v_new = np.empty((nn, 2)), np.empty((nn, 2))
+        kernels.explicit_node_pass(
+            self._grads, self._areas, p.triangles, self._s_dev, material.J, p_new, p.mixed, self.mass,
+            self._body_force, v_half, self._dir_dofs, self._dirichlet_velocity(t_new), h, sigma, f_int,
+            a_new, v_new)
+        if p.mixed and self.lagged_pressure:
+            p_new = self.pressure.solve_load(self._f_vol)
+        # 7. heat (Eq. 75)
+        T_new = self._heat_kernels(s.T, heat, h)
+        # energy balance and NaN checks, u_{n+1}
+        f_ext = self._f_ext_bufs[1] if self._f_ext_prev is self._f_ext_bufs[0] else self._f_ext_bufs[0]
+        np.multiply(self.mass[:, None], self._body_force[None, :], out=f_ext)
+        u_new = np.empty((nn, 2))
+        dw_int, dw_ext, _, finite = kernels.explicit_energy_pass(
+            x_new, s.x, s.u, f_int, self._f_int_prev, f_ext, self._f_ext_prev, self._dir_dofs,
+            self._mass_free, v_new, p_new, u_new)
+        new = State(t=t_new, step=s.step + 1, x=x_new, u=u_new, v=v_new, a=a_new, p=p_new, T=T_new,
+                    material=material, stress=sigma, eps_p_rate=rate, heat_source=heat,
+                    contact_force=contact_force, dt=h, plastic_power=power)
+        if not finite:
+            raise NumericalFailure("non-finite displacement, velocity or pressure", kind="nan", step=new.step,
+                                   time=new.t, last_good=s)
+        self._f_int_prev, self._f_ext_prev = f_int, f_ext
+        self.balance.add_work(dw_int, dw_ext, x_new - s.x, contact_force)
+        self._grads_of = x_new
+        return new
+
+    def _return_mapping_kernels(self, s: State, x_new: np.ndarray, h: float):
+        """Step 3 of the kernels path: gradients on x_{n+1} and the relative deformation gradient
+        (one pass), the radial return at θ_n, and (mixed) the nodal F_vol of J_{n+1} into
+        ``self._f_vol``. Returns (material state, σ (ne, 4) MPa, ė^p (1/s), heat source (MPa/s),
+        plastic power (MPa/s)); the deviatoric stress stays in ``self._s_dev`` for the node pass."""
+        p = self.problem
+        ne = p.nelem
         be, eps = np.empty((ne, 4)), np.empty(ne)
         sigma, rate, heat, power = np.empty((ne, 4)), np.empty(ne), np.empty(ne), np.empty(ne)
-        ms, rm, mat = s.material, self._rm, p.material
+        ms, rm = s.material, self._rm
         # the gradients on x_n are the last step's on its x_{n+1} if this x_n is that very array
-        grads_n = self._grads if self._grads_of is x_n else self._no_grads
+        grads_n = self._grads if self._grads_of is s.x else self._no_grads
         self._grads = self._grads_bufs[1] if self._grads is self._grads_bufs[0] else self._grads_bufs[0]
         self._grads_of = None
         inverted, bad_T = kernels.explicit_kinematics_pass(
-            x_n, x_new, t, s.T, ms.eps_p, ms.J, rm.prm, self._grads, self._areas, rm.f4,
+            s.x, x_new, p.triangles, s.T, ms.eps_p, ms.J, rm.prm, self._grads, self._areas, rm.f4,
             rm.det, rm.J, rm.theta, rm.eps0, grads_n)
         if inverted:
             bad = np.flatnonzero(~(self._areas > 0.0))
-            raise NumericalFailure(f"inverted element(s) {bad[:5].tolist()}", kind="inversion", step=s.step + 1, time=t_new,
-                                   last_good=s)
+            raise NumericalFailure(f"inverted element(s) {bad[:5].tolist()}", kind="inversion",
+                                   step=s.step + 1, time=s.t + h, last_good=s)
         if bad_T:
             raise ValueError("T must be finite and > 0 [K]")
         failed = rm.run(ms.be_bar, ms.eps_p, h, SIGMA_NONE if p.mixed else SIGMA_IRREDUCIBLE, self._no_p,
@@ -347,55 +410,24 @@ class ExplicitIntegrator:
         if failed:
             raise RuntimeError(f"return_mapping: Δγ Newton did not converge for {failed} points "
                                f"in {rm.max_iter} iterations")
-        J = rm.J.copy()
         if p.mixed:
-            kernels.scatter_thirds(self._vol_share, t, self._f_vol)
-        # 4. pressure of u_{n+1} (Eq. 74) before the acceleration, or the lagged one
-        if p.mixed:
-            p_new = s.p if self.lagged_pressure else self.pressure.solve_load(self._f_vol)
-        else:
-            p_new = s.p
-        # 5.–6. stress, internal force, acceleration (Eq. 72), velocity (Eq. 73)
-        f_int = self._f_int_bufs[1] if self._f_int_prev is self._f_int_bufs[0] else self._f_int_bufs[0]
-        a_new, v_new = np.empty((nn, 2)), np.empty((nn, 2))
-        kernels.explicit_node_pass(
-            self._grads, self._areas, t, self._s_dev, J, p_new, p.mixed, self.mass, self._body_force,
-            v_half, dirs, self._dirichlet_velocity(t_new), h, sigma, f_int,
-            a_new, v_new)
-        if p.mixed and self.lagged_pressure:
-            p_new = self.pressure.solve_load(self._f_vol)
-        # 7. heat (Eq. 75)
-        if self.heat is not None:
-            heat_op = self.heat
-            if h > heat_op.stable_step:
-                T_new = heat_op.step(s.T, self._grads, self._areas, heat, h)   # sub-cycled heat
-            else:
-                T_new = np.empty(nn)
-                kernels.explicit_heat_update(self._grads, self._areas, t, heat, p.material.conductivity,
-                                                s.T, h, heat_op.capacity, self._heat_fixed,
-                                                self._heat_fixed_values, self._heat_load, self._heat_cond,
-                                                T_new)
-        else:
-            T_new = s.T
-        # energy balance and NaN checks (_check), u_{n+1}
-        f_ext = self._f_ext_bufs[1] if self._f_ext_prev is self._f_ext_bufs[0] else self._f_ext_bufs[0]
-        np.multiply(self.mass[:, None], self._body_force[None, :], out=f_ext)
-        u_new = np.empty((nn, 2))
-        dw_int, dw_ext, ke, finite = kernels.explicit_energy_pass(
-            x_new, x_n, s.u, f_int, self._f_int_prev, f_ext, self._f_ext_prev, dirs, self._mass_free,
-            v_new, p_new, u_new)
-        new = State(
-            t=t_new, step=s.step + 1, x=x_new, u=u_new, v=v_new, a=a_new, p=p_new,
-            T=T_new, material=MaterialState(be, eps, J), stress=sigma, eps_p_rate=rate,
-            heat_source=heat, contact_force=contact_force, dt=h, plastic_power=power,
-        )
-        if not finite:
-            raise NumericalFailure("non-finite displacement, velocity or pressure", kind="nan", step=new.step,
-                                   time=new.t, last_good=s)
-        self._f_int_prev, self._f_ext_prev = f_int, f_ext
-        self.balance.add_work(dw_int, dw_ext, x_new - x_n, contact_force)
-        self._grads_of = x_new
-        return new
+            kernels.scatter_thirds(self._vol_share, p.triangles, self._f_vol)
+        return MaterialState(be, eps, rm.J.copy()), sigma, rate, heat, power
+
+    def _heat_kernels(self, T: np.ndarray, heat: np.ndarray, h: float) -> np.ndarray:
+        """Step 7 of the kernels path: forward-Euler heat (Eq. 75) on x_{n+1}, sub-cycled where
+        ``h`` exceeds the heat's own stable step; ``T`` unchanged without heat."""
+        heat_op = self.heat
+        if heat_op is None:
+            return T
+        if h > heat_op.stable_step:
+            return heat_op.step(T, self._grads, self._areas, heat, h)
+        T_new = np.empty(self.nnodes)
+        kernels.explicit_heat_update(self._grads, self._areas, self.problem.triangles, heat,
+                                     self.problem.material.conductivity, T, h, heat_op.capacity,
+                                     self._heat_fixed, self._heat_fixed_values, self._heat_load,
+                                     self._heat_cond, T_new)
+        return T_new
 
     def _contact(self, s: State, x_new, v_half, h: float, t_new: float):
         """Contact correction of the prediction, then the energy balance of the start state.

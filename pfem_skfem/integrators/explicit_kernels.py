@@ -87,7 +87,7 @@ def explicit_kinematics_pass(x_n, x_new, t, T_nodal, eps_n, J_n, prm, grads, are
     homologous centroid temperature θ* and max(ēᵖ_n, 0) (the inputs of
     :class:`pfem_skfem.material.ReturnMappingWorkspace`, whose packed parameters ``prm`` it takes).
     ``grads_n`` (nelem, 3, 2): the gradients on x_n if the caller kept them from the last step
-    (issue 11: one inverse per element instead of two), or an empty (0, 3, 2) array.
+    (one inverse per element instead of two), or an empty (0, 3, 2) array.
     Returns (inverted elements, elements with a non-finite or non-positive temperature)."""
     inverted = 0
     bad_T = 0

@@ -33,10 +33,11 @@ from typing import Iterator, Protocol
 import numpy as np
 import scipy.sparse as sp
 
-from ..fem import Problem, State, forms, kinematics, lumped_mass, volumetric_load
+from ..fem import (Problem, State, forms, kinematics, lumped_mass, particle_bases, pressure_matrix,
+                   volumetric_load)
 from ..fem import assembly as fast
-from ..fem.pressure import _mesh
-from ..material import mixed_cauchy, return_mapping, spatial_tangent
+from ..material import mixed_cauchy, plastic_heat, plastic_power, return_mapping, spatial_tangent
+from .base import CarriedIncrement, TimeIntegrator, equal_substeps
 from .failure import NumericalFailure
 from .newton import NewtonOptions, NotConverged, line_search, residual_ratio
 from .thermal import ImplicitHeat, check_assembly
@@ -81,11 +82,14 @@ class _Evaluation:
     areas: np.ndarray
 
 
-class ImplicitIntegrator:
+class ImplicitIntegrator(TimeIntegrator):
     """Trapezoidal Newton stepper on one mesh (build a new one after each remesh).
 
     Parameters
     ----------
+    step_size
+        The nominal step (s): :meth:`advance` covers an interval in equal steps of at most this
+        (a cutting run's 1/(steps_per_mm·V)); None (default): each :meth:`advance` is one step.
     assembly
         ``"kernels"`` (default): the residual from the compiled element loops of
         :mod:`pfem_skfem.fem.kinematics`, the Newton matrix filled by the compiled kernels of
@@ -103,14 +107,17 @@ class ImplicitIntegrator:
 
     def __init__(self, problem: Problem, state: State, *, contact: ImplicitContact | None = None,
                  options: NewtonOptions = NewtonOptions(), thermal_tol: float = 1e-4,
-                 assembly: str = "kernels", solver: str = "auto"):
+                 assembly: str = "kernels", solver: str = "auto", step_size: float | None = None):
         check_assembly(assembly)
+        if step_size is not None and not step_size > 0.0:
+            raise ValueError(f"step_size must be > 0 s, got {step_size}")
+        self._step_size = step_size
         if problem.formulation == "nodal_pressure":
             raise ValueError("formulation 'nodal_pressure' is explicit only (its pressure is a "
                              "nodal average, not an unknown of the Newton system): use 'mixed'")
         if solver not in fast.SOLVERS:
             raise ValueError(f"solver must be one of {fast.SOLVERS}, got {solver!r}")
-        solver = fast.resolve_solver(solver)   # issue 11: "auto" -> "pardiso" or "splu"
+        solver = fast.resolve_solver(solver)   # "auto" -> "pardiso" or "splu"
         self.problem = problem
         self.contact = contact
         self.options = options
@@ -120,7 +127,7 @@ class ImplicitIntegrator:
         self.t = t
         self.nn = state.x.shape[0]
         self.X = state.x.copy()
-        self.bases = forms.build_bases(_mesh(self.X, t))
+        self.bases = particle_bases(self.X, t)
         self.grads_X, areas_X = kinematics.element_gradients(self.X, t)
         mat = problem.material
         J_X = state.material.J
@@ -135,9 +142,7 @@ class ImplicitIntegrator:
         self.nu = nu
         self.np_ = self.nn if problem.mixed else 0
         if problem.mixed:
-            self.Mpp = (forms.pressure_mass(self.bases, mat.kappa, J=J_X)
-                        + forms.stabilization_matrix(self.bases, mat.mu, J=J_X,
-                                                     alpha=problem.stabilization_alpha)).tocsr()
+            self.Mpp = pressure_matrix(self.bases, J_X, mat.kappa, mat.mu, problem.stabilization_alpha).tocsr()
         dir_dofs = problem.dirichlet_dofs()
         free_u = np.ones(nu, dtype=bool)
         free_u[dir_dofs] = False
@@ -154,10 +159,10 @@ class ImplicitIntegrator:
             pattern = fast.FixedPattern(edofs, self.free_idx[fast.fill_reducing_order(pattern)], ndofs)
         self.pattern = pattern
         self.order = pattern.order
-        # issue 11: one solver per pattern (PARDISO analyses it once, then only refactorizes)
+        # one solver per pattern (PARDISO analyses it once, then only refactorizes)
         self._linear = fast.PatternSolver(pattern, solver)
-        # issue 11: the last accepted increment on this mesh, (end time, step, h, ū), the predictor
-        self._last_increment = None
+        # the last accepted increment on this mesh and the (time, step) it ended at: the predictor
+        self._last: tuple[float, int, CarriedIncrement] | None = None
         # constant parts of the matrix: the mass (times 4/h²) and M_p + M_stab
         self._mass_data = pattern.scatter_matrix(self.M)
         self._pp_data = (pattern.scatter_matrix(sp.block_diag([sp.csr_matrix((nu, nu)), self.Mpp]))
@@ -168,31 +173,35 @@ class ImplicitIntegrator:
         self.heat = (ImplicitHeat(problem, state, self.dV0, tol=thermal_tol, assembly=assembly, solver=solver)
                      if problem.thermal else None)
 
-    # ------------------------------------------------------------------ predictor across meshes
-    def last_increment(self, s: State):
-        """The last accepted increment, ``(h, ū (nnodes, 2) mm, Δp (nnodes,) MPa or None)``, if it
-        ends at ``s`` (same time and step), else None: what the next step's predictor
-        (``NewtonOptions.predictor="previous"``) starts from. A run hands it, transferred per
-        particle, to the integrator of the next mesh (:meth:`seed_increment`)."""
-        last = self._last_increment
-        if last is None or last[0] != s.t or last[1] != s.step:
-            return None
-        return last[2], last[3], (last[4] if self.np_ else None)
+    # ------------------------------------------------------------------ the driver's interface
+    @property
+    def step_size(self) -> float:
+        """The nominal step (s); ``inf`` when built without one (each :meth:`advance` one step)."""
+        return float("inf") if self._step_size is None else self._step_size
 
-    def seed_increment(self, s: State, h: float, du: np.ndarray, dp: np.ndarray | None) -> None:
-        """Start the predictor of this mesh from an increment of step size ``h`` (s) that ended at
-        ``s``: ū ``du`` (nnodes, 2) mm and Δp ``dp`` (nnodes,) MPa on this mesh's particles
-        (:meth:`last_increment` of the previous mesh, transferred by the remesh)."""
-        du = np.asarray(du, dtype=float)
-        if du.shape != (self.nn, 2) or not h > 0.0:
-            raise ValueError(f"seed_increment: du must be ({self.nn}, 2) and h > 0, got {du.shape}, {h}")
+    def carried_increment(self, s: State) -> CarriedIncrement | None:
+        """The last accepted increment if it ends at ``s`` (same time and step), else None: what
+        the next step's predictor (``NewtonOptions.predictor="previous"``) starts from. A run hands
+        it, transferred per particle, to the integrator of the next mesh (:meth:`seed_increment`)."""
+        if self._last is None or self._last[:2] != (s.t, s.step):
+            return None
+        inc = self._last[2]
+        return inc if self.np_ else CarriedIncrement(inc.h, inc.du, None)
+
+    def seed_increment(self, s: State, carried: CarriedIncrement) -> None:
+        """Start the predictor of this mesh from ``carried``, an increment that ended at ``s``, on
+        this mesh's particles (the previous mesh's :meth:`carried_increment`, transferred)."""
+        du = np.asarray(carried.du, dtype=float)
+        if du.shape != (self.nn, 2) or not carried.h > 0.0:
+            raise ValueError(f"seed_increment: du must be ({self.nn}, 2) and h > 0, got {du.shape}, "
+                             f"{carried.h}")
         if self.np_:
-            dp = np.zeros(self.np_) if dp is None else np.asarray(dp, dtype=float)
+            dp = np.zeros(self.np_) if carried.dp is None else np.asarray(carried.dp, dtype=float)
             if dp.shape != (self.np_,):
                 raise ValueError(f"seed_increment: dp must be ({self.np_},), got {dp.shape}")
         else:
             dp = np.zeros(0)
-        self._last_increment = (s.t, s.step, float(h), du, dp)
+        self._last = (s.t, s.step, CarriedIncrement(float(carried.h), du, dp))
 
     # ------------------------------------------------------------------ residual and tangent
     def _evaluate(self, s: State, x: np.ndarray, p: np.ndarray, h: float, t_new: float, F_n_inv) -> _Evaluation:
@@ -204,7 +213,7 @@ class ImplicitIntegrator:
             raise NotConverged(f"inverted element(s) {np.flatnonzero(~(detF > 0))[:5].tolist()}", [])
         f_rel = kinematics.compose(F, F_n_inv)
         T_elem = s.T[t].mean(axis=1)
-        # the start state's plastic rate starts the Δγ Newton (issue 11): fewer iterations, same root
+        # the start state's plastic rate starts the Δγ Newton: fewer iterations, same root
         rm = return_mapping(f_rel, s.material, T_elem, h, prob.material, rate_dependent=prob.rate_dependent,
                             rate_guess=s.eps_p_rate)
         if prob.mixed:
@@ -285,113 +294,128 @@ class ImplicitIntegrator:
 
     # ------------------------------------------------------------------ one step
     def _try_step(self, s: State, h: float) -> State:
-        prob = self.problem
+        """One trapezoidal step of ``h`` (s) from ``s``: Newton on R(x, p) = 0 (Eq. 36/60) from the
+        predictor, each iteration a line-searched correction (:meth:`_iterate`), until the tests of
+        Eqs. 63–64 pass (:meth:`_converged`); with augmented-Lagrangian contact (Simo & Laursen
+        1992) the multipliers λ are fixed in a Newton solve and updated by Uzawa,
+        λ ← ⟨λ − κ g⟩, after each converged one, until every contact node is within the contact's
+        penetration tolerance. Raises :class:`NotConverged` with the residual history."""
         opt = self.options
         t_new = s.t + h
-        F_n = kinematics.relative_deformation_gradient(self.grads_X, s.x, self.t)
-        F_n_inv = np.linalg.inv(F_n)
-        # predictor: ū = 0 (paper's initialization; NewtonOptions.predictor="previous": the previous
-        # increment of this mesh scaled to h, issue 11), the prescribed DOFs by the trapezoidal rule
-        x = s.x.copy()
-        xf = x.reshape(-1)
-        last = self._last_increment
-        predicted = (opt.predictor == "previous" and last is not None and last[0] == s.t
-                     and last[1] == s.step)
-        if predicted:
-            x += (h / last[2]) * last[3]
+        F_n_inv = np.linalg.inv(kinematics.relative_deformation_gradient(self.grads_X, s.x, self.t))
+        # λ starts from the start state's contact force (warm start); the start is evaluated with it
+        augmented = self.contact is not None and getattr(self.contact, "augmented", False)
+        self._lam = self.contact.initial_multiplier(s) if augmented else None
+        s, x, p, ev = self._start(s, h, t_new, F_n_inv)
+        history, augmentations, budget, it = [], 0, opt.max_iterations, 0
+        reuse = False          # modified Newton: solve with the last factorization (NewtonOptions)
+        while it < budget:
+            it += 1
+            x, p, ev, reuse = self._iterate(s, x, p, ev, h, t_new, F_n_inv, reuse, history, it)
+            if not self._converged(s, x, p, ev, history):
+                continue
+            if not augmented:
+                return self._finish(s, x, p, ev, h, t_new, it)
+            # contact: Uzawa update; a new Newton solve (fresh iteration budget) from this x
+            done, self._lam = self.contact.augment(x, h, t_new, self.mass_node, s, self._lam)
+            if done:
+                return self._finish(s, x, p, ev, h, t_new, it)
+            augmentations += 1
+            if augmentations > self.contact.max_augmentations:
+                raise NotConverged(f"contact not within tolerance after {augmentations - 1} "
+                                   "Uzawa updates", history)
+            budget = it + opt.max_iterations
+            ev = self._evaluate(s, x, p, h, t_new, F_n_inv)
+        raise NotConverged(f"no convergence in {opt.max_iterations} iterations", history)
+
+    def _start(self, s: State, h: float, t_new: float, F_n_inv):
+        """The start of Newton: (start state with its supports' velocity, x, p, evaluation there).
+
+        The predictor is ū = 0 (the paper's) or, with ``NewtonOptions.predictor="previous"``, the
+        last accepted increment of this mesh scaled to ``h``; the prescribed DOFs move by the
+        trapezoidal rule. A predicted increment that inverts an element falls back to ū = 0."""
+        prob = self.problem
         v_d = 0.5 * (prob.dirichlet_velocity(s.t) + prob.dirichlet_velocity(t_new))
-        xf[self.dir_dofs] = s.x.reshape(-1)[self.dir_dofs] + h * v_d
-        p = s.p.copy()
-        if predicted and self.np_:
-            p += (h / last[2]) * last[4]
+
+        def start_at(inc: CarriedIncrement | None):
+            x, p = s.x.copy(), s.p.copy()
+            if inc is not None:
+                x += (h / inc.h) * inc.du
+                if self.np_:
+                    p += (h / inc.h) * inc.dp
+            x.reshape(-1)[self.dir_dofs] = s.x.reshape(-1)[self.dir_dofs] + h * v_d
+            return x, p
+
+        inc = self.carried_increment(s) if self.options.predictor == "previous" else None
         # the start state's supports move at their prescribed velocity (a state built at rest may
         # not say so); otherwise Eq. 62b would make them oscillate about it
         if self.dir_dofs.size:
             s = s.copy()
             s.v.reshape(-1)[self.dir_dofs] = prob.dirichlet_velocity(s.t)
-        history = []
-        # contact: augmented Lagrangian (Simo & Laursen 1992) — Newton at fixed multipliers λ, then
-        # an Uzawa update λ ← ⟨λ − κ g⟩, repeated until every contact node is within the contact's
-        # penetration_tol of the tool; λ starts from the start state's contact force (warm start)
-        augmented = self.contact is not None and getattr(self.contact, "augmented", False)
-        self._lam = self.contact.initial_multiplier(s) if augmented else None
-        augmentations, budget, it = 0, opt.max_iterations, 0
+        x, p = start_at(inc)
         try:
-            ev = self._evaluate(s, x, p, h, t_new, F_n_inv)
+            return s, x, p, self._evaluate(s, x, p, h, t_new, F_n_inv)
         except NotConverged:
-            if not predicted:
+            if inc is None:
                 raise
-            # a predicted increment that inverts an element: start from ū = 0 instead
-            x, p = s.x.copy(), s.p.copy()
-            x.reshape(-1)[self.dir_dofs] += h * v_d
-            ev = self._evaluate(s, x, p, h, t_new, F_n_inv)
-        reuse = False          # modified Newton: solve with the last factorization (NewtonOptions)
-        may_reuse = opt.reuse_factorization and not self._full_newton
-        while it < budget:
-            it += 1
-            rhs = -ev.R[self.order]
-            gamma = None
-            if reuse:
-                d = self._linear.solve_again(rhs)
-                if d is not None and np.all(np.isfinite(d)):
-                    delta = self._full_vector(d)
-                    try:
-                        gamma, ev_new = self._line_search(s, x, p, delta, ev, h, t_new, F_n_inv)
-                    except NotConverged:
-                        gamma = None     # the old factors' direction is of no use here: Newton
-            reused = gamma is not None
-            if not reused:
-                A = self._tangent(ev, h)
-                try:
-                    d = self._solve(A, rhs)
-                except RuntimeError as err:  # singular matrix
-                    raise NotConverged(f"linear solve failed: {err}", history)
-                if not np.all(np.isfinite(d)):
-                    raise NotConverged("non-finite Newton correction", history)
+            x, p = start_at(None)
+            return s, x, p, self._evaluate(s, x, p, h, t_new, F_n_inv)
+
+    def _iterate(self, s, x, p, ev, h, t_new, F_n_inv, reuse: bool, history: list, it: int):
+        """One Newton iteration: the correction (with the last factorization if ``reuse``, else a
+        new Newton matrix), its line search, and whether the next iteration may reuse the
+        factorization. Returns (x, p, evaluation, reuse)."""
+        rhs = -ev.R[self.order]
+        gamma = None
+        if reuse:
+            d = self._linear.solve_again(rhs)
+            if d is not None and np.all(np.isfinite(d)):
                 delta = self._full_vector(d)
                 try:
                     gamma, ev_new = self._line_search(s, x, p, delta, ev, h, t_new, F_n_inv)
-                except NotConverged as err:  # keep the residual history for the error message
-                    raise NotConverged(f"iteration {it}: {err.reason}", history) from None
-            if may_reuse:
-                # reuse after a quadratic-looking iteration, keep it while it converges fast
-                rate = residual_ratio(ev.norms, ev_new.norms)
-                reuse = rate <= (0.25 if reused else 0.1)
-            x = x + gamma * delta[: self.nu].reshape(-1, 2)
-            if self.np_:
-                p = p + gamma * delta[self.nu:]
-            ev = ev_new
-            du_step = (x - s.x).reshape(-1)
-            corr_u = gamma * np.linalg.norm(delta[: self.nu])
-            # a correction below the round-off of the positions cannot reduce R_u any further
-            at_roundoff = corr_u <= 64 * np.finfo(float).eps * np.linalg.norm(x)
-            ctol = opt.correction_tolerance
-            ok_u = at_roundoff or (corr_u <= ctol * max(np.linalg.norm(du_step), 1e-30)
-                                   and ev.norms["R_u"] <= opt.tol * max(ev.norms["scale_u"], 1e-30))
-            ok_p = True
-            if self.np_:
-                corr_p = gamma * np.linalg.norm(delta[self.nu:])
-                # round-off floors: a body at rest has p ≈ 0 and R_p ≈ 0, relative tests then fail
-                eps = np.finfo(float).eps
-                p_floor = 1e3 * eps * self.problem.material.E * np.sqrt(self.np_)
-                ok_p = (corr_p <= max(ctol * np.linalg.norm(p), p_floor)) \
-                    and ev.norms["R_p"] <= max(opt.tol * ev.norms["scale_p"], 1e3 * eps * self.dV0.sum())
-            history.append({"iteration": it, "gamma": gamma, "reused": reused,
-                            **{k: float(v) for k, v in ev.norms.items()}})
-            if ok_u and ok_p:
-                if not augmented:
-                    return self._finish(s, x, p, ev, h, t_new, it)
-                # contact: Uzawa update; a new Newton solve (fresh iteration budget) from this x
-                done, self._lam = self.contact.augment(x, h, t_new, self.mass_node, s, self._lam)
-                if done:
-                    return self._finish(s, x, p, ev, h, t_new, it)
-                augmentations += 1
-                if augmentations > self.contact.max_augmentations:
-                    raise NotConverged(f"contact not within tolerance after {augmentations - 1} "
-                                       "Uzawa updates", history)
-                budget = it + opt.max_iterations
-                ev = self._evaluate(s, x, p, h, t_new, F_n_inv)
-        raise NotConverged(f"no convergence in {opt.max_iterations} iterations", history)
+                except NotConverged:
+                    gamma = None     # the old factors' direction is of no use here: Newton
+        reused = gamma is not None
+        if not reused:
+            try:
+                d = self._solve(self._tangent(ev, h), rhs)
+            except RuntimeError as err:  # singular matrix
+                raise NotConverged(f"linear solve failed: {err}", history)
+            if not np.all(np.isfinite(d)):
+                raise NotConverged("non-finite Newton correction", history)
+            delta = self._full_vector(d)
+            try:
+                gamma, ev_new = self._line_search(s, x, p, delta, ev, h, t_new, F_n_inv)
+            except NotConverged as err:  # keep the residual history for the error message
+                raise NotConverged(f"iteration {it}: {err.reason}", history) from None
+        if self.options.reuse_factorization and not self._full_newton:
+            # reuse after a quadratic-looking iteration, keep it while it converges fast
+            reuse = residual_ratio(ev.norms, ev_new.norms) <= (0.25 if reused else 0.1)
+        x = x + gamma * delta[: self.nu].reshape(-1, 2)
+        if self.np_:
+            p = p + gamma * delta[self.nu:]
+        history.append({"iteration": it, "gamma": gamma, "reused": reused,
+                        "corr_u": gamma * float(np.linalg.norm(delta[: self.nu])),
+                        "corr_p": gamma * float(np.linalg.norm(delta[self.nu:])) if self.np_ else 0.0,
+                        **{k: float(v) for k, v in ev_new.norms.items()}})
+        return x, p, ev_new, reuse
+
+    def _converged(self, s: State, x, p, ev: _Evaluation, history: list) -> bool:
+        """The convergence tests of Eqs. 63–64 on the last iteration (``history[-1]``): the
+        correction (``correction_tolerance``) and the residual (``tol``) of u, and of p."""
+        opt, last, eps = self.options, history[-1], np.finfo(float).eps
+        corr_u = last["corr_u"]
+        # a correction below the round-off of the positions cannot reduce R_u any further
+        at_roundoff = corr_u <= 64 * eps * np.linalg.norm(x)
+        ok_u = at_roundoff or (corr_u <= opt.correction_tolerance * max(np.linalg.norm(x - s.x), 1e-30)
+                               and ev.norms["R_u"] <= opt.tol * max(ev.norms["scale_u"], 1e-30))
+        if not self.np_:
+            return bool(ok_u)
+        # round-off floors: a body at rest has p ≈ 0 and R_p ≈ 0, relative tests then fail
+        p_floor = 1e3 * eps * self.problem.material.E * np.sqrt(self.np_)
+        ok_p = (last["corr_p"] <= max(opt.correction_tolerance * np.linalg.norm(p), p_floor)
+                and ev.norms["R_p"] <= max(opt.tol * ev.norms["scale_p"], 1e3 * eps * self.dV0.sum()))
+        return bool(ok_u and ok_p)
 
     def _step_full_newton_on_failure(self, s: State, h: float) -> State:
         """:meth:`_try_step`; if it fails with reused factorizations, once more in full Newton
@@ -434,7 +458,7 @@ class ImplicitIntegrator:
         prob = self.problem
         du = x - s.x
         v_new = -s.v + 2.0 / h * du                               # Eq. 62b
-        self._last_increment = (t_new, s.step + 1, h, du, p - s.p)  # the next step's predictor
+        self._last = (t_new, s.step + 1, CarriedIncrement(h, du, p - s.p))  # the next predictor
         a_new = ev.a_new.reshape(-1, 2)                           # Eq. 62c
         # contact: the trapezoidal rule reflects the normal velocity of a node stopped on the tool
         # (v_{n+1} = 2 v_tool − v_n); a contact model may make the impact inelastic, as the
@@ -458,8 +482,8 @@ class ImplicitIntegrator:
             def heat_source_of(T_elem):
                 src, slope = np.zeros(rate.shape[0]), np.zeros(rate.shape[0])
                 sig, _, _, dsdT = mat.flow_stress_derivatives(eps_f, rate_f, T_elem[flowing])
-                src[flowing] = eta * sig * rate_f / J_f
-                slope[flowing] = eta * dsdT * rate_f / J_f
+                src[flowing] = plastic_heat(eta, sig, rate_f, J_f)
+                slope[flowing] = plastic_heat(eta, dsdT, rate_f, J_f)
                 return src, slope
             try:
                 T_new, th_it = self.heat.solve(s.T, x, h, heat_source_of)
@@ -468,7 +492,7 @@ class ImplicitIntegrator:
             T_elem = T_new[self.t].mean(axis=1)
             heat = heat_source_of(T_elem)[0]
             power = np.zeros(rate.shape[0])
-            power[flowing] = mat.flow_stress(eps_f, rate_f, T_elem[flowing]) * rate_f / J_f
+            power[flowing] = plastic_power(mat.flow_stress(eps_f, rate_f, T_elem[flowing]), rate_f, J_f)
         else:
             heat = rm.heat_source
             power = rm.plastic_power
@@ -480,7 +504,16 @@ class ImplicitIntegrator:
         )
 
     def advance(self, s: State, h: float) -> list[State]:
-        """States covering [t, t + h]: one, or more if the step had to be cut."""
+        """The states of covering [t, t + h]: the fewest equal steps of at most :attr:`step_size`,
+        each cut in halves and retried when its Newton fails (at most ``max_cuts`` times)."""
+        n, hs = equal_substeps(h, self.step_size)
+        out = []
+        for _ in range(n):
+            out += self._advance_one(out[-1] if out else s, hs)
+        return out
+
+    def _advance_one(self, s: State, h: float) -> list[State]:
+        """One step of ``h``, cut in 2, 4, … equal steps while Newton fails."""
         failures = []
         for cut in range(self.options.max_cuts + 1):
             hc = h / 2**cut

@@ -45,7 +45,7 @@ class NewtonOptions:
         previous increment (scene key ``[implicit] predictor``); the integrator's default stays
         the paper's.
     reuse_factorization
-        Modified Newton where Newton is already fast (issue 11): after an iteration that reduced
+        Modified Newton where Newton is already fast: after an iteration that reduced
         the scaled residual by 10× or more, the next one solves with the same factorization
         (no new tangent, no factorization, a few ms instead of ~50); it keeps doing so while each
         such iteration still reduces the residual 4×, otherwise the next iteration is full Newton.

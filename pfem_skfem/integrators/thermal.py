@@ -22,8 +22,7 @@ import scipy.sparse.linalg as spla
 from skfem import asm
 
 from ..fem import assembly as fast
-from ..fem import forms, kinematics
-from ..fem.pressure import _mesh
+from ..fem import forms, kinematics, particle_bases
 from .stable_step import thermal_stable_step
 
 __all__ = ["ASSEMBLIES", "ExplicitHeat", "ImplicitHeat", "check_assembly", "thermal_stable_step"]
@@ -46,7 +45,7 @@ def _lumped_capacity(problem, state, dV0: np.ndarray, assembly: str):
     rho_cp, t, nn = problem.material.rho_cp, problem.triangles, state.x.shape[0]
     if assembly == "kernels":
         return kinematics.lumped_mass(dV0, t, rho_cp, nn), None
-    bases = forms.build_bases(_mesh(state.x, t))
+    bases = particle_bases(state.x, t)
     areas = kinematics.element_gradients(state.x, t)[1]
     return forms.lumped_heat_capacity(bases, rho_cp * dV0 / areas), bases
 
@@ -137,7 +136,7 @@ class ImplicitHeat:
         self.max_iterations = max_iterations
         # the scalar heat matrix (one DOF per node) is small: PARDISO's per-call overhead makes it
         # slower than SuperLU there (heat phase 4.2 → 15 ms per step on the 5.3k-particle cut),
-        # so "auto" and "pardiso" (the u–p system's choice) mean SuperLU for the heat step (issue 11)
+        # so "auto" and "pardiso" (the u–p system's choice) mean SuperLU for the heat step
         self.solver = solver = "splu" if solver in ("auto", "pardiso") else solver
         if assembly == "kernels":
             pattern = fast.FixedPattern(self.t, self.free, self.nnodes)
@@ -159,7 +158,7 @@ class ImplicitHeat:
         if self.assembly == "kernels":
             return self._solve_kernels(T_n, x_new, dt, heat_source_of)
         mat = self.problem.material
-        bases = forms.build_bases(_mesh(x_new, self.t))
+        bases = particle_bases(x_new, self.t)
         K = forms.conductivity(bases, mat.conductivity)
         C = sp.diags(self.capacity / dt)
         T = T_n.copy()
@@ -215,7 +214,7 @@ class ImplicitHeat:
             KT = kinematics.conduction_product(grads, areas, t, k, T)
             inertia = cap * (T - T_n) / dt
             R = inertia + KT - f
-            # iterations 2-3 solve with the first one's factorization (issue 11): the matrix
+            # iterations 2-3 solve with the first one's factorization: the matrix
             # changes only through the weak T-slope of the plastic heat; later ones refactor
             dT = self._linear.solve_again(-R[order]) if 2 <= it <= 3 else None
             if dT is None:

@@ -14,7 +14,7 @@ Each law exists once, as compiled kernels; the numpy oracle they are tested agai
 """
 
 from .johnson_cook import AISI_4340, EPS_P_TINY, JohnsonCook
-from .flow_stress_kernel import homologous, jc_arguments
+from .flow_stress_kernel import homologous, jc_arguments, plastic_heat, plastic_power
 from .state import MaterialState, to_3x3
 from .workspace import (SIGMA_IRREDUCIBLE, SIGMA_MIXED, SIGMA_NONE, ReturnMappingWorkspace,
                         material_parameters, trial_inputs_from_f)
@@ -24,6 +24,7 @@ from .driver import DriveResult, drive
 
 __all__ = [
     "AISI_4340", "drive", "DriveResult", "EPS_P_TINY", "homologous", "jc_arguments", "JohnsonCook",
+    "plastic_heat", "plastic_power",
     "material_parameters",
     "MaterialState", "mixed_cauchy", "return_mapping", "ReturnMapping", "ReturnMappingWorkspace",
     "SIGMA_IRREDUCIBLE", "SIGMA_MIXED", "SIGMA_NONE", "spatial_tangent", "to_3x3",

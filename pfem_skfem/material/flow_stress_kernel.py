@@ -26,7 +26,7 @@ import numba
 import numpy as np
 
 __all__ = ["EPS_P_TINY", "material_parameters", "jc_arguments", "jc_flow_stress", "jc_thermal_factor",
-           "homologous", "flow_stress_derivatives", "homologous_temperature"]
+           "homologous", "flow_stress_derivatives", "homologous_temperature", "plastic_heat", "plastic_power"]
 
 #: Smallest equivalent plastic strain at which the hardening slope ``n B ε^(n-1)`` is evaluated.
 #: For ``n < 1`` the slope is infinite at ``ε = 0``; evaluating it at ``max(ε, EPS_P_TINY)`` keeps
@@ -161,3 +161,21 @@ def homologous_temperature(prm: np.ndarray, T) -> np.ndarray:
     out = np.empty_like(T)
     _homologous_all(T, prm, out)
     return out.reshape(shape)
+
+
+@numba.njit(cache=True, inline="always")
+def plastic_power(sigma_flow, eps_p_rate, J):
+    """Plastic power per unit current volume, σ_JC ė^p / J (MPa/s; docs/physics.md §4 step 7).
+
+    Scalars inside a compiled pass, or arrays from Python (numba compiles the array expression)."""
+    return sigma_flow * eps_p_rate / J
+
+
+@numba.njit(cache=True, inline="always")
+def plastic_heat(eta_p, sigma_flow, eps_p_rate, J):
+    """The plastic heat source r = η_p σ_JC ė^p / J (MPa/s = mW/mm³; paper Eq. 4).
+
+    The one implementation: the radial return's heat (:mod:`.radial_return_kernel`) and the
+    implicit heat step's source and its temperature slope (σ → ∂σ_JC/∂θ: r is linear in σ_JC)
+    call it. Scalars inside a compiled pass, or arrays from Python."""
+    return eta_p * sigma_flow * eps_p_rate / J

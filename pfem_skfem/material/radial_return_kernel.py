@@ -36,6 +36,7 @@ import numba
 import numpy as np
 
 from .flow_stress_kernel import (P_ETA, P_KAPPA, P_MU, P_N, P_TINY, homologous, jc_arguments, jc_flow_stress,
+                                 plastic_heat, plastic_power,
                                  jc_thermal_factor)
 
 SQRT23 = np.sqrt(2.0 / 3.0)
@@ -80,7 +81,7 @@ def _plastic_rate(x, dt, rate_dependent):
     return SQRT23 * x / dt if rate_dependent else 0.0
 
 
-#: |det f − 1| below which det(f)^(−2/3) is summed as its binomial series (issue 11): an explicit
+#: |det f − 1| below which det(f)^(−2/3) is summed as its binomial series: an explicit
 #: step changes det f by ~1e-4, and libm's pow costs 20–70 ns a call where numpy has no SIMD pow
 DET_SERIES_RADIUS = 2.0 ** -10
 
@@ -199,8 +200,8 @@ def hardening_powers(m, act, W, eps0, hpow, prm):
 
     A step adds little plastic strain to a point that has some (ε = ε_n (1 + x), x ~ 1e-5 in a
     cut), so εⁿ = ε_nⁿ (1 + x)ⁿ with ε_nⁿ = ``hpow`` (computed once per step) and the
-    :func:`binomial_series` when x < 2⁻¹⁰, and εⁿ⁻¹ = εⁿ/ε: no pow where libm's costs 20–70 ns
-    (issue 11). Elsewhere (a virgin point, a large increment, ε below tiny) ``ε ** n`` as before;
+    :func:`binomial_series` when x < 2⁻¹⁰, and εⁿ⁻¹ = εⁿ/ε: no pow where libm's costs 20–70 ns.
+    Elsewhere (a virgin point, a large increment, ε below tiny) ``ε ** n`` as before;
     both agree with numpy's pow to a few ulp (tests/test_material.py)."""
     n = prm[P_N]
     tiny = prm[P_TINY]
@@ -317,8 +318,8 @@ def finish(plastic, btr, s_trial, norm_tr, mu_bar, eps_n, J, logJ, dg, sig_jc, d
             eps_out[k] = eps_n[k] + SQRT23 * d
             rate = SQRT23 * d / dt
             rate_out[k] = rate
-            heat_out[k] = prm[P_ETA] * sig_jc[k] * rate / Jk
-            power_out[k] = sig_jc[k] * rate / Jk
+            heat_out[k] = plastic_heat(prm[P_ETA], sig_jc[k], rate, Jk)
+            power_out[k] = plastic_power(sig_jc[k], rate, Jk)
         else:
             power_out[k] = 0.0
         s_out[k, 0], s_out[k, 1], s_out[k, 2], s_out[k, 3] = s0, s1, s2, s3

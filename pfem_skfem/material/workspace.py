@@ -4,7 +4,7 @@
 :func:`pfem_skfem.material.return_mapping`. :meth:`~ReturnMappingWorkspace.run` alternates the
 compiled passes of :mod:`.radial_return_kernel` with numpy ufunc calls for the ``pow``/``log`` that
 must be evaluated over the (compacted) active points (why: :mod:`.flow_stress_kernel`). Two kinds
-are avoided (issue 11), because numpy has a SIMD ``pow`` only on some CPUs (AVX-512: 1–2 ns a
+are avoided, because numpy has a SIMD ``pow`` only on some CPUs (AVX-512: 1–2 ns a
 point; elsewhere libm's, 20–70 ns): det(f)^(−2/3) and the hardening powers of the Newton sweeps,
 which change by ~1e-5 relative in a step, are binomial series about their start-of-step values
 (:func:`.radial_return_kernel.det_scale`, :func:`.radial_return_kernel.hardening_powers`), and
@@ -86,7 +86,7 @@ class ReturnMappingWorkspace:
         self.sweeps = 0                #: Newton sweeps of the last run
         self.n_plastic = 0             #: plastic points of the last run
         # θ*ᵐ and max(ēᵖ_n, 0)ⁿ are recomputed only where their argument changed since the last
-        # run (issue 11): an explicit step changes θ* where heat flows and ēᵖ at the plastic
+        # run: an explicit step changes θ* where heat flows and ēᵖ at the plastic
         # points only, each by ~1e-6 relative, and pow is the costliest part of the return mapping
         # on a large mesh: there the value is the binomial series about the anchor, the argument
         # of the last pow call of the point (:func:`_anchored_power`)
@@ -187,7 +187,7 @@ def _anchored_power(x, seen, anchor, exponent, out):
 def _anchored_log(J, anchor, out):
     """out = ln J (J > 0) as ln J_a + log1p((J − J_a)/J_a), the series summed to r⁶, within
     2⁻¹⁰ of the anchor J_a (``anchor`` (2, n): J_a, ln J_a; the argument of the point's last
-    ``log`` call), else ``log`` and J becomes the anchor (issue 11: an explicit step changes J by
+    ``log`` call), else ``log`` and J becomes the anchor (an explicit step changes J by
     ~1e-6 relative, and the series is half the cost of libm's log). Equal to numpy's log to
     ~1e-16 absolute, no drift over steps (each value is one series away from a log)."""
     for i in range(J.shape[0]):

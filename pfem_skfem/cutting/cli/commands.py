@@ -1,6 +1,6 @@
 """Command-line entry point ``pfem-skfem`` (also ``python -m pfem_skfem``).
 
-Every input is checked before any work (:mod:`.scene`, :mod:`..planning`, the output folder, the
+Every input is checked before any work (:mod:`~pfem_skfem.cutting.scene`, :mod:`~pfem_skfem.cutting.planning`, the output folder, the
 checkpoint of a resume); a refusal is one line naming what is wrong and what is allowed, with its
 own exit code (:data:`EXIT_CODES`). A failure after the start is one line too, never a traceback.
 """

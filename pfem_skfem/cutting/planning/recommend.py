@@ -3,10 +3,10 @@
 Two short calibration segments on the scene itself, one per scheme, measure what this machine
 pays per step and per remesh on the scene's initial cloud; the run model of
 :mod:`~pfem_skfem.cutting.planning.run_model` (how a cut grows: steps, particles, cost per step and per
-remesh, with where its constants come from) turns them into the CPU time of the whole run (issue
-15 item 4), and the wall time is that CPU time at the calibration's own ratio of wall to CPU time
-(a single-threaded run on a loaded machine waits for its core: above 1; BLAS or numba threads
-on free cores: below 1).
+remesh, with where its constants come from) turns them into the CPU time of the whole run, and
+the wall time is that CPU time at the calibration's own ratio of wall to CPU time (a
+single-threaded run on a loaded machine waits for its core: above 1; BLAS or numba threads on
+free cores: below 1).
 
 The step and the remesh costs are medians (of three chunks of the segment, of the timed remeshes),
 after an untimed warm-up step and remesh: a kernel compiled inside the segment (on a fresh

@@ -1,10 +1,10 @@
 """The cost of a whole cut from the cost of its first steps: the run model of ``plan`` and ``check``.
 
 A run is predicted from a :class:`Calibration`, what one scheme pays per step and per remesh on
-the scene's initial cloud. :func:`~.plan.calibrate` measures it by running a few seconds of the
+the scene's initial cloud. :func:`~.recommend.calibrate` measures it by running a few seconds of the
 scene (``pfem-skfem plan``); :func:`nominal_calibration` takes it from the per-particle costs
 below without running anything (``pfem-skfem check`` and the ``run`` preflight, a study's
-``--dry-run``). Both go through the same :func:`predict` (issue 15 item 4). The model and where
+``--dry-run``). Both go through the same :func:`predict`. The model and where
 its constants come from:
 
 * **Steps.** Implicit: ``steps_per_mm`` × travel. Explicit: travel / (V dt) with the stable step of
@@ -59,7 +59,7 @@ NOMINAL_S_PER_PARTICLE_REMESH = 0.034e-3
 @dataclass(frozen=True)
 class Calibration:
     """What one scheme pays on the scene's initial cloud: measured by a short segment
-    (:func:`~.plan.calibrate`) or nominal (:func:`nominal_calibration`, ``steps`` = 0)."""
+    (:func:`~.recommend.calibrate`) or nominal (:func:`nominal_calibration`, ``steps`` = 0)."""
 
     scheme: str
     steps: int

@@ -35,7 +35,7 @@ import numpy as np
 from ...io import ForceLog, VTKSeries, frame_fields, plot_fields, plot_forces, write_summary, write_vtu
 from ...contact import tool_forces
 from ...fem import State
-from ...integrators import NumericalFailure
+from ...integrators import CarriedIncrement, NumericalFailure
 from ...pfem import RemeshCadence
 from . import checkpoint
 from . import inertia_guard
@@ -135,8 +135,8 @@ class CuttingRun:
         m = setup.build_mesh_objects(self.scene, self.material, self.state, self.triangles,
                                      self.segments, self.contact, self.tool0, self.c.wall,
                                      self.c.tool_work_mJ)
-        self.problem, self.boundary, self.integrator, self.dt, self.stable = (
-            m.problem, m.boundary, m.integrator, m.dt, m.stable)
+        self.problem, self.boundary, self.integrator, self.stable = (
+            m.problem, m.boundary, m.integrator, m.stable)
 
     @property
     def travel(self) -> float:
@@ -146,7 +146,7 @@ class CuttingRun:
     # ------------------------------------------------------------------ the loop
     def run(self) -> dict:
         """Run to the scene's tool travel (or resume to it); return the summary dict."""
-        # issue 11: BLAS/OpenMP pinned to one thread for the run. OpenBLAS threads the norms and
+        # BLAS/OpenMP pinned to one thread for the run. OpenBLAS threads the norms and
         # products above ~10k entries; on a loaded 2-core machine those threads stall (implicit
         # step 1,335 ms → 493 ms pinned). threadpoolctl absent: the environment's setting stays.
         with _one_blas_thread():
@@ -232,10 +232,10 @@ class CuttingRun:
             # tangling (inverted element, failed Newton) is cured by a fresh mesh; an energy-balance
             # violation or a NaN means an unstable step, which a new mesh would only hide
             tangled = err.kind in ("inversion", "newton")
-            # explicit: at most one rescue per remesh interval, since an unstable step inverts
-            # elements on every new mesh; implicit: a rescue whenever the failing mesh has made
-            # progress (a failure on a fresh mesh stops the run, so this cannot loop)
-            once_only = self.scheme == "explicit" and self._rescued
+            # a scheme may allow one rescue per remesh interval only (an unstable explicit step
+            # inverts elements on every new mesh); else a rescue whenever the failing mesh has
+            # made progress (a failure on a fresh mesh stops the run, so this cannot loop)
+            once_only = not self.integrator.repeat_rescue and self._rescued
             if self.c.travel_since_remesh <= 0.0 or not tangled or once_only:
                 raise
             log.info("step %d failed on a mesh %.2e mm old (%s): remeshing and retrying",
@@ -247,21 +247,16 @@ class CuttingRun:
         self._after_step()
 
     def _advance(self):
-        """Advance the integrator by one step (implicit: possibly cut into several), sample the
-        forces of each state it returns."""
+        """Advance the integrator by one step of its own (:meth:`_interval`; it may return
+        several states: a cut implicit step, the last interval of the cut), sample the forces of
+        each state it returns."""
         s0 = self.state
-        h = self._step_size()
         tic, contact_before = time.perf_counter(), self.c.wall["contact"]
-        if self.scheme == "explicit":
-            if h != self.integrator.dt:
-                self.integrator.dt = h
-            new_states = [self.integrator.step(s0)]
-        else:
-            new_states = self.integrator.advance(s0, h)
+        new_states = self.integrator.advance(s0, self._interval())
         self.c.wall["solve"] += time.perf_counter() - tic - (self.c.wall["contact"] - contact_before)
         for s in new_states:
             self.c.step += 1
-            if self.scheme == "implicit":
+            if s.newton_iterations:          # a Newton step (explicit states carry none)
                 self.c.newton_iterations += s.newton_iterations
                 self.c.thermal_iterations += s.thermal_iterations
                 self.c.implicit_steps += 1
@@ -271,30 +266,24 @@ class CuttingRun:
         self.c.travel_since_remesh += dx
         self.cadence.advance(dx)
 
-    def _step_size(self) -> float:
-        """The next step (s): ``self.dt``, the last one shortened to land on the travel.
-
-        Explicit: the last step is never shorter than dt/2. The kinematic contact moves a node
-        onto the tool with a_corr = −g/h², a velocity jump g/h: a last step of 1e-12 s after
-        steps of 1e-9 s (a travel 1e-4 of a step beyond a multiple of it) turns the residual gap
-        into a kinetic energy 1000× too large and stops the cut with "energy balance violated".
-        A remaining time between dt and 2 dt is split in two equal steps in (dt/2, dt], which
-        the central-difference (velocity-Verlet) update takes as any step change."""
+    def _interval(self) -> float:
+        """The interval (s) the next :meth:`_advance` asks the integrator to cover: its own step
+        (:attr:`~pfem_skfem.integrators.TimeIntegrator.step_size`), or, once less than two steps
+        remain, the rest of the cut whole, which the integrator covers in equal steps (a last
+        step that is a sliver of the others would shock the explicit contact; see
+        :meth:`pfem_skfem.integrators.ExplicitIntegrator.advance`). The factor 1 + 1e-12 lands the
+        last state on the travel despite round-off."""
         remaining = (self.travel_total - self.travel) / self.V
-        if remaining <= self.dt * (1 + 1e-9):
-            return remaining * (1 + 1e-12)
-        if self.scheme == "explicit" and remaining < 2.0 * self.dt:
-            return 0.5 * remaining
-        return self.dt
+        dt = self.integrator.step_size
+        return remaining * (1 + 1e-12) if remaining < 2.0 * dt else dt
 
     def _after_step(self):
         """Frames, remeshing and checkpoints when due."""
         tic, remesh_before, remeshes_before = time.perf_counter(), self.c.wall["remesh"], self.c.remeshes
         if self.travel >= self.c.next_frame - 1e-12:
             self._frame()
-        # element quality costs a pass over all elements: judged every few explicit steps (an
-        # explicit step moves particles by ~1e-3 h_min), every implicit step
-        check_quality = self.scheme == "implicit" or self.c.step % 16 == 0
+        # element quality costs a pass over all elements: judged as often as the scheme asks
+        check_quality = self.c.step % self.integrator.quality_check_every == 0
         # no remesh on the last step: the final state is the one of the last frame and the summary
         finished = self.travel >= self.travel_total * (1 - 1e-12)
         if not finished and self.cadence.due(*((self.state.x.T, self.triangles.T) if check_quality else ())):
@@ -342,18 +331,18 @@ class CuttingRun:
                                      check_tool_penetration(self.tool0.position(s.t), s, h_min))
         if not self.scene.data["physics"]["self_contact"]:
             check_self_contact(s, self.segments, h_min, self.V * s.t)
-        # the implicit predictor's last increment goes on per particle to the next mesh (issue 11:
-        # a fresh mesh otherwise starts Newton from zero, 1-2 more iterations every 5 steps)
-        last = getattr(self.integrator, "last_increment", lambda _: None)(s)
-        carry = {} if last is None else {"predictor_du": last[1]}
-        if last is not None and last[2] is not None:
-            carry["predictor_dp"] = last[2]
+        # the implicit predictor's last increment goes on per particle to the next mesh (a fresh
+        # mesh otherwise starts Newton from zero: 1-2 more iterations every 5 steps)
+        last = self.integrator.carried_increment(s)
+        carry = {} if last is None else {"predictor_du": last.du}
+        if last is not None and last.dp is not None:
+            carry["predictor_dp"] = last.dp
         self.state, self.x0, self.triangles, self.segments, rec, carried = remesh_state(
             s, self.x0, self.triangles, self.segments, self.tool0.position(s.t), self.remesh_options,
             mixed=self.scene.data["scheme"]["formulation"] in ("mixed", "nodal_pressure"),
             kappa=self.material.kappa, extra_nodal=carry)
         self._predictor = None if last is None else {
-            "t": self.state.t, "step": self.state.step, "h": last[0], "du": carried["predictor_du"],
+            "t": self.state.t, "step": self.state.step, "h": last.h, "du": carried["predictor_du"],
             "dp": carried.get("predictor_dp")}
         c = self.c
         c.remeshes += 1
@@ -384,10 +373,11 @@ class CuttingRun:
         return pr
 
     def _seed_predictor(self):
-        """Hand the carried increment to the implicit integrator of the present mesh."""
+        """Hand the carried increment to the integrator of the present mesh (a scheme without a
+        predictor ignores it)."""
         pr = self._carried_predictor()
-        if pr is not None and hasattr(self.integrator, "seed_increment"):
-            self.integrator.seed_increment(self.state, pr["h"], pr["du"], pr["dp"])
+        if pr is not None:
+            self.integrator.seed_increment(self.state, CarriedIncrement(pr["h"], pr["du"], pr["dp"]))
 
     # ------------------------------------------------------------------ output
     def _track(self, s: State):

@@ -98,7 +98,7 @@ def summary(run, status: str) -> dict:
         "travel_mm": round_to_resolution(run.travel, sc["output"]["force_every_mm"]),
         "time_s": s.t,
         "steps": c.step,
-        "time_step_s": run.dt,
+        "time_step_s": run.integrator.step_size,
         "remeshes": c.remeshes,
         "rescue_remeshes": c.rescue_remeshes,
         "particles_start": c.particles_start,

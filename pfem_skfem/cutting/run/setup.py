@@ -15,7 +15,8 @@ import numpy as np
 
 from ...contact import SelfContact, Tool, ToolContact
 from ...fem import Dirichlet, Problem, State, ThermalDirichlet
-from ...integrators import explicit, implicit
+from ...integrators import (ExplicitIntegrator, ImplicitIntegrator, NewtonOptions, StableStep,
+                            TimeIntegrator, stable_time_step)
 from ...material import JohnsonCook
 from ...pfem import RemeshOptions, boundary_nodes, boundary_segments, clouds
 from ..scene import Scene
@@ -105,14 +106,13 @@ class TimedContact:
 
 @dataclass
 class MeshObjects:
-    """What is built once per mesh: the problem, the boundary particles, the integrator, its time
-    step (s) and, explicit only, the stable-step estimate."""
+    """What is built once per mesh: the problem, the boundary particles, the integrator (which
+    owns its step size) and, explicit only, the stable-step estimate it was built with."""
 
     problem: Problem
     boundary: np.ndarray
-    integrator: object
-    dt: float
-    stable: object = None
+    integrator: TimeIntegrator
+    stable: StableStep | None = None
 
 
 def build_mesh_objects(scene: Scene, material: JohnsonCook, state: State, triangles: np.ndarray,
@@ -151,20 +151,19 @@ def build_mesh_objects(scene: Scene, material: JohnsonCook, state: State, triang
     assembly = sc["scheme"]["assembly"]
     if sc["scheme"]["name"] == "explicit":
         f = sc["explicit"]["mass_scaling"]
-        est = explicit.stable_time_step(problem, x, cfl=sc["explicit"]["cfl"],
+        est = stable_time_step(problem, x, cfl=sc["explicit"]["cfl"],
                                         rule=sc["explicit"]["time_step_rule"], mass_scaling=f)
         # Belytschko's balance is judged against the energy of the whole run (the tool's work
         # so far), not against the few steps of work on this mesh
-        integrator = explicit.ExplicitIntegrator(problem, state, est.used, contact=timed,
-                                                 energy_scale_floor=tool_work_mJ, assembly=assembly,
-                                                 mass_scaling=f)
-        return MeshObjects(problem, boundary, integrator, est.used, est)
+        integrator = ExplicitIntegrator(problem, state, est.used, contact=timed,
+                                        energy_scale_floor=tool_work_mJ, assembly=assembly, mass_scaling=f)
+        return MeshObjects(problem, boundary, integrator, est)
     imp = sc["implicit"]
-    opts = implicit.NewtonOptions(tol=imp["tolerance"], correction_tol=imp["correction_tolerance"],
+    opts = NewtonOptions(tol=imp["tolerance"], correction_tol=imp["correction_tolerance"],
                                   reuse_factorization=imp["reuse_factorization"],
                                   predictor=imp["predictor"],
                                   max_iterations=imp["max_iterations"],
                                   max_cuts=imp["max_cuts"])
-    integrator = implicit.ImplicitIntegrator(problem, state, contact=timed, options=opts,
-                                             thermal_tol=imp["tolerance"], assembly=assembly)
-    return MeshObjects(problem, boundary, integrator, 1.0 / (imp["steps_per_mm"] * scene.speed))
+    integrator = ImplicitIntegrator(problem, state, contact=timed, options=opts, thermal_tol=imp["tolerance"],
+                                    assembly=assembly, step_size=1.0 / (imp["steps_per_mm"] * scene.speed))
+    return MeshObjects(problem, boundary, integrator)

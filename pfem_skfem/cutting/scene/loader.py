@@ -4,7 +4,7 @@ Every key has a type, a unit (in its name: ``_mm``, ``_m_s``, ``_K``, …), an a
 default or "required". Unknown keys, missing required keys, wrong types and out-of-range values
 raise :class:`SceneError` naming the key and the allowed range before any work starts, and so
 do scenes that would run to an empty or null result
-(:func:`~pfem_skfem.cutting.scene.loader.meaning.check_meaning`). The shipped examples
+(:func:`~pfem_skfem.cutting.scene.meaning.check_meaning`). The shipped examples
 (``validation/scenes/*.toml``, ``pfem_skfem/scenes/demo.toml``) comment every key.
 
 The scene is converted to the core's units (docs/physics.md §2: mm, s, N, MPa, K, t/mm³) here and only

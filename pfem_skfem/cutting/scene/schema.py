@@ -1,7 +1,7 @@
 """The scene schema: every key of a scene file with its type, unit (in its name), allowed range,
 default (or :data:`REQUIRED`) and one line of documentation.
 
-:mod:`.scene` reads and validates a scene against it; the shipped example scenes
+:mod:`.loader` reads and validates a scene against it; the shipped example scenes
 (``validation/scenes/*.toml``, ``pfem_skfem/scenes/demo.toml``) comment every key, and
 ``tests/test_scene.py`` checks that they name every key of :data:`SCHEMA`.
 """
@@ -98,7 +98,7 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "penalty_smoothing": Key(float, 0.0, 0.0, 1.0,
                                  doc="one-sided C¹ blend width of the implicit contact kink, as a "
                                      "fraction of h_min (acts only where the force is non-zero)"),
-        # Issue 17: with κ from the step (κ = scale·m/h²) the implicit F_f of the reduced cut went
+        # with κ from the step (κ = scale·m/h²) the implicit F_f of the reduced cut went
         # 60.0 → 53.2 N from 500 to 10,000 steps/mm. The augmented Lagrangian (Simo & Laursen 1992)
         # enforces g = 0 to penetration_tol_mm whatever κ; κ only sets how fast Uzawa converges and
         # comes from the material and the mesh, κ = penalty_E_hmin·E·h_min.
@@ -111,7 +111,7 @@ SCHEMA: dict[str, dict[str, Key]] = {
                                   doc="augmented contact: largest gap |g| of a node carrying force "
                                       "(0: 0.005 h_min)"),
         "max_augmentations": Key(int, 30, 1, None, doc="augmented contact: Uzawa updates per step"),
-        # Issue 17: the trapezoidal rule reflects the normal velocity of a node the tool stops; at
+        # the trapezoidal rule reflects the normal velocity of a node the tool stops; at
         # 100 m/s that bounced the chip off the rake (reduced cut: F_c 165.2 / F_f 43.1 N against
         # 185.4 / 56.2 N explicit, 15.7 Newton it./step); zeroing it, as the explicit
         # predictor–corrector does, gave 186.4 / 54.4 N at 4.5 it./step
@@ -195,7 +195,7 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "cfl": Key(float, 0.8, 0.0, 1.0, lo_open=True, doc="C of Eq. 69"),
         "time_step_rule": Key(str, "min", choices=("min", "paper", "global", "element"),
                               doc="stable-step rule (min of paper and global estimates by default)"),
-        # Mass scaling (issue 14): the inertial mass only, so the stable step grows by √f while
+        # Mass scaling: the inertial mass only, so the stable step grows by √f while
         # the heat capacity ρc of the thermal step stays physical. The paper (Sect. 7.1) did not
         # use it: "it can change the results completely due to the significant increase in the
         # chip inertia"; validation/results/mass_scaling.md measures how much.
@@ -229,9 +229,9 @@ SCHEMA: dict[str, dict[str, Key]] = {
                                         "residual test keeps `tolerance`"),
         "reuse_factorization": Key(bool, True,
                                    doc="modified Newton where Newton converges fast: solve with the "
-                                       "last factorization (issue 11: 1.22x per step on the paper's "
+                                       "last factorization (1.22x per step on the paper's "
                                        "mesh, benchmarks/bench_cut.py); false = full Newton"),
-        # issue 11: the paper's mesh from the implicit bench checkpoint, 30 steps with 6 remeshes:
+        # the paper's mesh from the implicit bench checkpoint, 30 steps with 6 remeshes:
         # "zero" 6.4 Newton iterations per step, "previous" 5.3 with the increment carried over
         # each remesh (345 -> 217 ms CPU per step, the forces of the last step equal to 2e-6). The
         # reduced cut (validation/reduced_cut.py, 0.4 mm): 5.52 -> 5.28 iterations, 58 -> 45 s CPU,

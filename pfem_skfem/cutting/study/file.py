@@ -17,7 +17,7 @@ schemes and the values of its ``grid`` keys, with the ``set`` keys applied to ev
 
 Every case gets a name from its scene, scheme and grid values (``aisi4340_1_explicit``,
 ``aisi4340_20_implicit_steps_per_mm-5000``) and a folder ``cases/<name>/`` in the study folder
-(:mod:`.study_runner`). The scene of a case is validated when the study is read, so a bad value
+(:mod:`.runner`). The scene of a case is validated when the study is read, so a bad value
 is refused before any case runs.
 """
 

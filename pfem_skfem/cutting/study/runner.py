@@ -7,8 +7,8 @@ one task per case and ``as_completed`` to collect them (each task runs
 :func:`~.study_case.run_case` on its case folder).
 
 A study folder holds ``study.toml`` (the study file it was started with), ``cases/<name>/`` (one
-case each, :mod:`.study_case`) and the results table ``results.csv`` / ``results.md``
-(:mod:`.study_table`), rebuilt from the case folders after every finished case. Starting the same
+case each, :mod:`.case`) and the results table ``results.csv`` / ``results.md``
+(:mod:`.table`), rebuilt from the case folders after every finished case. Starting the same
 study again skips the done cases, resumes the partial ones and, with ``retry_failed``, the failed
 ones; a folder moved elsewhere resumes the same way (nothing in it names an absolute path).
 """

@@ -22,7 +22,7 @@ COLUMNS = ("case", "scheme", "speed_m_s", "overrides", "state", "travel_mm", "st
            "Ff_N_per_mm", "max_temperature_K", "max_von_mises_MPa", "max_strain_rate_1_s", "cause", "revision")
 
 def estimate_case(scene, scheme: str) -> dict:
-    """Steps and wall time of a case from the cost model of :func:`.preflight.estimate` (one
+    """Steps and wall time of a case from the cost model of :func:`~pfem_skfem.cutting.planning.estimate` (one
     single-threaded worker): ``{"estimated_steps", "estimated_wall_s"}``. A guide for ordering and
     planning (``--dry-run``), not a measurement."""
     est = estimate(scene, scheme)
