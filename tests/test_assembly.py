@@ -22,10 +22,10 @@ RTOL = 1e-12
 
 
 @pytest.fixture(scope="module")
-def distorted():
-    p, t = meshes.rectangle(2.0, 1.0, 8, 5, diagonal="alternate")
-    X = meshes.distort(p, 0.06, seed=3)
-    x = X + np.column_stack([0.1 * X[:, 1] ** 2 + 0.05 * X[:, 0], -0.08 * X[:, 0] * X[:, 1]])
+def distorted(distorted_deformation):
+    """The distorted mesh of conftest, its finite deformation and random element tangents,
+    stresses and volume ratios."""
+    X, x, t = distorted_deformation
     rng = np.random.default_rng(11)
     ne = t.shape[0]
     c = rng.normal(scale=1e5, size=(ne, 3, 3))            # nonsymmetric

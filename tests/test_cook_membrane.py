@@ -1,11 +1,10 @@
-"""Cook's membrane locking validation (validation/cook_membrane.py) against the issue's targets.
+"""Cook's membrane locking validation (validation/analytic/cook_membrane.py) against the issue's targets.
 
 Reference v(48, 52) = 16.4326. Mixed P1/P1-PPP: within 3 % at n = 32 and 1 % at n = 128 (measured
 -2.16 % and -0.21 %). Irreducible P1 locks: below half the reference on every mesh
 (measured 4.6-4.8 for n = 8 … 32).
 """
 
-import importlib.util
 import json
 import pathlib
 import subprocess
@@ -14,18 +13,13 @@ import sys
 import numpy as np
 import pytest
 
+from conftest import validation_script
+
 ROOT = pathlib.Path(__file__).resolve().parents[1]
-SCRIPT = ROOT / "validation" / "cook_membrane.py"
+SCRIPT = ROOT / "validation" / "analytic" / "cook_membrane.py"
 
 
-def _load():
-    spec = importlib.util.spec_from_file_location("cook_membrane", SCRIPT)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
-
-
-cook = _load()
+cook = validation_script("cook_membrane")
 REF = cook.REFERENCE
 
 

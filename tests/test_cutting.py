@@ -1,7 +1,7 @@
 """End-to-end orthogonal cutting (issue 6): reduced validation, resume, failure handling, outputs.
 
 The reduced validation runs the paper's 10 m/s case on a coarse mesh over 0.2 mm of travel with
-both schemes (``validation/reduced_cut.py --quick``); it is the slowest test of the suite.
+both schemes (``validation/paper/reduced_cut.py --quick``); it is the slowest test of the suite.
 """
 
 import json
@@ -14,18 +14,14 @@ from pfem_skfem.io import VTKSeries, read_forces
 from pfem_skfem.cutting import main
 from pfem_skfem.cutting import demo_scene_path, load_scene
 from pfem_skfem.cutting import CuttingRun, RunFailure, resume_run, run_scene
-import validation_scripts
+from conftest import validation_script
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def _load_validation(name):
-    return validation_scripts.load(name)
-
-
 @pytest.fixture(scope="module")
 def reduced(tmp_path_factory):
-    mod = _load_validation("reduced_cut")
+    mod = validation_script("reduced_cut")
     out = tmp_path_factory.mktemp("reduced")
     results = mod.run(quick=True, out=out)
     print("\n" + mod.table(results))
@@ -102,13 +98,13 @@ def test_reduced_cut_outputs(reduced):
 
 
 def test_reduced_cut_tool_work_is_dissipated_plastically(reduced):
-    """Power balance read by ``validation/diagnose_cut.py``: the tool's work rate F_c V goes into
+    """Power balance read by ``validation/decisions/diagnose_cut.py``: the tool's work rate F_c V goes into
     plastic dissipation (heat), elastic energy and kinetic energy; in a cut the first dominates
     (the full-scale 10 m/s runs: 0.88–0.95 of F_c V over 0.35–1 mm). A frame is one step and its
     plastic power is as noisy as the step's contact force (±30 %), so the mean over the frames is
     compared, within 0.6–1.3. Catches a heat source or plastic rate off by a factor (η_p, J, Δt)."""
     _, out = reduced
-    diagnose = _load_validation("diagnose_cut").diagnose
+    diagnose = validation_script("diagnose_cut").diagnose
     for scheme in ("explicit", "implicit"):
         rows = [r for r in diagnose(out / scheme) if r["travel_mm"] >= 0.05]
         assert len(rows) >= 3, scheme
@@ -211,13 +207,13 @@ def test_ctrl_c_leaves_a_resumable_checkpoint(tmp_path):
 def test_frictionless_perfectly_plastic_cut_approaches_the_slip_line_force(tmp_path):
     """Lee & Shaffer's slip-line solution for a sharp frictionless tool of rake 0 on a
     rigid–perfectly-plastic material: F_c = 2kd (91.5 N for σ_y = 792 MPa, d = 0.1 mm), F_f = 0
-    (``validation/slip_line_cut.py --quick``: two meshes, h_min 0.011 and 0.008 mm, 0.2 mm of
+    (``validation/analytic/slip_line_cut.py --quick``: two meshes, h_min 0.011 and 0.008 mm, 0.2 mm of
     travel). The spread shear zone does redundant work and elasticity adds some, so F_c/2kd > 1,
     and the excess falls with refinement: measured 1.274 and 1.234 (1.180 at h_min 0.004, the
     script's full study), F_f below 1 N. Bands: 1.0–1.35 × 2kd, the excess over 2kd at least 5 %
     smaller on the finer mesh (measured 14 %), halves of the window within 3 % (measured 2.4 %),
     F_f below 3 % of F_c. The mesh that filled the tool tip rose from 1.1 to 2.7 × 2kd over 0.4 mm."""
-    mod = _load_validation("slip_line_cut")
+    mod = validation_script("slip_line_cut")
     results = mod.run(quick=True, out=tmp_path)
     print("\n" + mod.table(results))
     coarse, fine = results["rows"]

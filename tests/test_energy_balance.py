@@ -32,7 +32,7 @@ def _drive(balance, ke_of_step, contact_step, nsteps):
 def test_first_contact_transient_is_not_judged():
     # the body is at rest until the tool touches at step 134; the step after the impact carries
     # a 10 % offset (the kinetic energy of the impacted node, not yet matched by work) that
-    # decays to < 1 % two steps later (as in validation/extremes.py's rake −30° cut): the run's
+    # decays to < 1 % two steps later (as in validation/decisions/extremes.py's rake −30° cut): the run's
     # first contact is a sudden start, like step 1
     def ke(k):
         return E(k) * (1.0 + (0.1 * np.exp(-1.2 * (k - 135)) if k >= 135 else 0.0))

@@ -29,6 +29,7 @@ from pfem_skfem.fem import kinematics
 from pfem_skfem.integrators import explicit_kernels
 from pfem_skfem.pfem import clouds as meshes
 import material_oracle as oracle
+from conftest import distorted_points
 from material_oracle import random_points as _random_points
 from pfem_skfem.material import (AISI_4340, SIGMA_IRREDUCIBLE, SIGMA_MIXED, SIGMA_NONE, MaterialState,
                                  ReturnMappingWorkspace, mixed_cauchy, return_mapping,
@@ -124,8 +125,7 @@ def test_first_yield_converges_at_a_virgin_point():
 @pytest.fixture(scope="module")
 def distorted_step():
     """A distorted mesh, a finite non-affine step x_n → x_{n+1}, pre-strained hot states."""
-    X, t = meshes.rectangle(2.0, 1.0, 10, 6, diagonal="alternate")
-    X = meshes.distort(X, 0.06, seed=11)
+    X, t = distorted_points(10, 6, 0.06, seed=11)
     x_n = X + np.column_stack([0.05 * X[:, 1] ** 2, -0.03 * X[:, 0] * X[:, 1]])
     x_new = x_n + np.column_stack([0.004 * np.sin(2.0 * x_n[:, 1]), -0.006 * x_n[:, 0] * x_n[:, 1]])
     ne, nn = t.shape[0], X.shape[0]

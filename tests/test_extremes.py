@@ -1,4 +1,4 @@
-"""The stability matrix's fast subset (``validation/extremes.py --quick``, ≈ 35 s on 2 cores).
+"""The stability matrix's fast subset (``validation/decisions/extremes.py --quick``, ≈ 35 s on 2 cores).
 
 Each case runs in its own process, as in the full matrix; the assertions are on the outcome each
 case must have, not only that it ran: a refusal naming the key, a refusal of an explicit run too
@@ -12,13 +12,13 @@ import math
 from pathlib import Path
 
 import pytest
-import validation_scripts
+from conftest import validation_script
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
 def _load():
-    return validation_scripts.load("extremes")
+    return validation_script("extremes")
 
 
 @pytest.fixture(scope="module")

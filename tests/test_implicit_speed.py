@@ -118,11 +118,7 @@ def test_predictor_increment_is_carried_over_a_remesh(tmp_path):
     the last increment of the old one, transferred per particle: surviving particles keep their
     ū and Δp exactly, inserted ones get the mean of their old element's vertices; the seed is
     refused in the wrong shape."""
-    import sys
-    from pathlib import Path
-
-    sys.path.insert(0, str(Path(__file__).parent))
-    from test_resume import coarse_scene
+    from conftest import coarse_scene
     from pfem_skfem.cutting import CuttingRun
 
     run = CuttingRun(coarse_scene("implicit", travel=0.01), tmp_path / "cut", progress=False)

@@ -12,18 +12,15 @@ import pytest
 from skfem import MeshTri
 
 from pfem_skfem.fem import forms, kinematics
-from pfem_skfem.pfem import clouds as meshes
 from pfem_skfem.fem import volumetric_load
 
 RTOL = 1e-12
 
 
 @pytest.fixture(scope="module")
-def distorted():
-    p, t = meshes.rectangle(2.0, 1.0, 8, 5, diagonal="alternate")
-    X = meshes.distort(p, 0.06, seed=3)
-    # a non-affine, finite deformation of the reference
-    x = X + np.column_stack([0.1 * X[:, 1] ** 2 + 0.05 * X[:, 0], -0.08 * X[:, 0] * X[:, 1]])
+def distorted(distorted_deformation):
+    # the distorted mesh of conftest and a non-affine, finite deformation of the reference
+    X, x, t = distorted_deformation
     rng = np.random.default_rng(7)
     return X, x, t, rng
 

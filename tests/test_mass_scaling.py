@@ -2,7 +2,7 @@
 refusals of its scene keys, and the guard on the chip's kinetic energy.
 
 The forces of scaled cuts against unscaled and implicit ones are measured by
-``validation/mass_scaling.py`` (``validation/results/mass_scaling.md``), not here.
+``validation/decisions/mass_scaling.py`` (``validation/results/mass_scaling.md``), not here.
 """
 
 import json
@@ -171,14 +171,14 @@ def test_factor_one_is_the_default_bit_for_bit_and_never_guarded(tmp_path):
 
 
 def test_the_quick_sweep_scales_the_steps_and_the_chip_inertia_with_the_factor(tmp_path):
-    """``validation/mass_scaling.py --quick`` (5 m/s, 0.04 mm, f = 1 and 100): the explicit step is
+    """``validation/decisions/mass_scaling.py --quick`` (5 m/s, 0.04 mm, f = 1 and 100): the explicit step is
     √f = 10× longer on the same first mesh (steps measured 7642 / 796 = 9.6; the meshes then part a
     little), the chip's kinetic ratio r grows as f (measured 118×: the heavier chip's velocity
     is not quite the same), and F_c stays within 3 % (measured +0.4 %; its sampling error over this
     0.02 mm window is ±4 %). The full sweep is validation/results/mass_scaling.md."""
-    import validation_scripts
+    from conftest import validation_script
 
-    mod = validation_scripts.load("mass_scaling")
+    mod = validation_script("mass_scaling")
     results = mod.run(quick=True, out=tmp_path)
     one, hundred = results["rows"][5.0]
     assert one["status"] == hundred["status"] == "completed"

@@ -4,9 +4,7 @@
 no stabilization (pfem_skfem/fem/nodal_pressure.py), so the explicit step needs no linear solve.
 """
 
-import importlib.util
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -18,7 +16,6 @@ from pfem_skfem.material import AISI_4340
 from pfem_skfem.pfem import clouds
 
 ELASTIC = AISI_4340.replace(A=1e9, B=0.0, C=0.0)
-ROOT = Path(__file__).resolve().parents[1]
 
 
 def _distorted(n=6, seed=3):
@@ -87,10 +84,9 @@ def test_affine_motion_is_exact_and_its_stress_uniform():
 
 
 def _cook():
-    spec = importlib.util.spec_from_file_location("cook_membrane", ROOT / "validation" / "cook_membrane.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    from conftest import validation_script
+
+    return validation_script("cook_membrane")
 
 
 def test_cooks_membrane_converges_like_the_mixed_element_and_does_not_lock():
@@ -146,7 +142,7 @@ def test_the_implicit_scheme_refuses_the_nodal_pressure_element():
 def test_a_scene_is_judged_for_the_scheme_it_runs_with(tmp_path, capsys):
     """A file that says implicit with the explicit-only element is refused as it stands and
     accepted with --scheme explicit (the override applies before the scene's meaning is checked;
-    validation/extremes.py's nodal_pressure_imp case)."""
+    validation/decisions/extremes.py's nodal_pressure_imp case)."""
     from pfem_skfem.cutting import SceneError, demo_scene_path, load_scene, main
 
     text = demo_scene_path().read_text().replace('formulation = "mixed"', 'formulation = "nodal_pressure"')

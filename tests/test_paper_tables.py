@@ -1,4 +1,4 @@
-"""The page of the paper's study (validation/paper_tables.py) from a small fake set of study tables.
+"""The page of the paper's study (validation/paper/paper_tables.py) from a small fake set of study tables.
 
 A few rows per study, written into tmp_path: Table 4 as a study folder (results.csv with the force
 names of before issue 12, and final frames for the chip outlines), the others as the committed
@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 
 import pytest
-import validation_scripts
+from conftest import validation_script
 
 ROOT = Path(__file__).resolve().parents[1]
 COLUMNS = ("case", "scheme", "speed_m_s", "overrides", "state", "travel_mm", "steps",
@@ -23,7 +23,7 @@ COLUMNS = ("case", "scheme", "speed_m_s", "overrides", "state", "travel_mm", "st
 
 
 def _module():
-    return validation_scripts.load("paper_tables")
+    return validation_script("paper_tables")
 
 
 def _row(case, scheme, speed, state="done", travel=1.0, **kw):

@@ -1,4 +1,4 @@
-"""validation/physics_need.py (issue 15 item 3): which physics each output needs.
+"""validation/decisions/physics_need.py (issue 15 item 3): which physics each output needs.
 
 The quick setting (10 m/s, 0.1 mm of the reduced cut, three variants) checks what the direction
 of each change must be, whatever the mesh: without conduction the heat stays where it is made, so
@@ -9,12 +9,12 @@ above 293 K for the temperature, and the verdict says yes only within the tolera
 """
 
 import pytest
-import validation_scripts
+from conftest import validation_script
 
 
 @pytest.fixture(scope="module")
 def quick(tmp_path_factory):
-    pn = validation_scripts.load("physics_need")
+    pn = validation_script("physics_need")
     rows = pn.run((10.0,), 0.1, out=tmp_path_factory.mktemp("pn"), variants=pn.QUICK_VARIANTS)
     return pn, {r["variant"]: r for r in rows}
 
@@ -42,7 +42,7 @@ def test_changes_and_verdict_of_the_page(quick):
     t = by["adiabatic"]["max_temperature_K"]
     assert ch["adiabatic"]["max_temperature_K"] == pytest.approx(
         (t - full["max_temperature_K"]) / (full["max_temperature_K"] - 293.0), rel=1e-12)
-    text = pn.page(rows, 0.01, "python validation/physics_need.py --quick")
+    text = pn.page(rows, 0.01, "python validation/decisions/physics_need.py --quick")
     verdict = next(line for line in text.splitlines() if line.startswith("| 10 | friction_0.3 |"))
     assert verdict.split("|")[4].strip().startswith("no (+")   # F_f: more than 1 % up
     assert "friction_0.3 at 10 m/s (μ = 0.3 against the frictionless tool)" in text

@@ -66,19 +66,15 @@ def test_plan_command_calibrates_both_schemes_and_recommends_one(capsys):
 
 
 def test_plan_unseen_quick_predicts_its_own_runs(tmp_path):
-    """validation/plan_unseen.py --quick: two unseen scenes planned and run in one process. The
+    """validation/verification/plan_unseen.py --quick: two unseen scenes planned and run in one process. The
     implicit step count is the scene's (steps_per_mm × travel) exactly; the explicit one is
     over-predicted, by less than 25 % (the model takes the refined cut's step from the start, where
     a 0.05 mm cut spends its first remesh intervals at the initial mesh's longer step; 1,427
     predicted against 1,294 at 40 m/s, 5,705 against 4,853 for AISI 1045); every run completes. The CPU time is not asserted: it moves with the load of the machine (the 25 % bound
     is the full check's, validation/results/plan_unseen.md)."""
-    import sys
-    from pathlib import Path
+    from conftest import validation_script
 
-    sys.path.insert(0, str(Path(__file__).parent))
-    import validation_scripts
-
-    pu = validation_scripts.load("plan_unseen")
+    pu = validation_script("plan_unseen")
     rows = pu.measure(pu.QUICK, 0.05, tmp_path, tmp_path / "rows.csv")
     assert {(r["scene"], r["scheme"]) for r in rows} == {(s, k) for s in pu.QUICK for k in ("explicit", "implicit")}
     for r in rows:

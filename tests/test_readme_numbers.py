@@ -4,17 +4,15 @@
 CSVs of validation/results/; the README must hold exactly what it would write now.
 """
 
-import importlib.util
 from pathlib import Path
+
+from conftest import validation_script
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
 def _module():
-    spec = importlib.util.spec_from_file_location("readme_status", ROOT / "validation" / "readme_status.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    return validation_script("readme_status")
 
 
 def test_readme_status_block_is_the_one_the_results_tables_give():
@@ -29,7 +27,7 @@ def test_the_block_reads_its_numbers_from_the_tables(tmp_path, monkeypatch):
     """A changed table changes the block (the check has teeth)."""
     mod = _module()
     for name in ("paper_comparison.csv", "reduced_cut.csv", "scheme_agreement.csv", "locking.csv",
-                 "nodal_pressure.csv", "contact_convergence_steps.csv", "contact_convergence_kappa.csv"):
+                 "nodal_pressure_cut.csv", "contact_convergence_steps.csv", "contact_convergence_kappa.csv"):
         (tmp_path / name).write_text((mod.RESULTS / name).read_text())
     text = (tmp_path / "reduced_cut.csv").read_text().splitlines()
     head, rows = text[0], text[1:]
@@ -45,11 +43,8 @@ def test_the_block_reads_its_numbers_from_the_tables(tmp_path, monkeypatch):
 
 def test_published_tables_name_forces_per_mm():
     """Forces are per mm of thickness and the published tables' columns say so (issue 12); a study
-    table made before the rename is copied under the new names (validation/legacy_names.py)."""
+    table made before the rename is copied under the new names (validation/common.py)."""
     for path in sorted((ROOT / "validation" / "results").rglob("*.csv")):
         head = path.read_text().split("\n", 1)[0].strip().split(",")
         assert not [c for c in head if c.endswith("_N")], path
-    spec = importlib.util.spec_from_file_location("legacy_names", ROOT / "validation" / "legacy_names.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    assert mod.renamed_csv(b"case,Fc_N,Ff_N\r\na,1.5,2\r\n") == b"case,Fc_N_per_mm,Ff_N_per_mm\r\na,1.5,2\r\n"
+    assert validation_script("common").renamed_csv(b"case,Fc_N,Ff_N\r\na,1.5,2\r\n") == b"case,Fc_N_per_mm,Ff_N_per_mm\r\na,1.5,2\r\n"

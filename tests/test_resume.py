@@ -26,27 +26,14 @@ import meshio
 import numpy as np
 import pytest
 
-from pfem_skfem.cutting import CuttingRun, demo_scene_path, load_scene, resume_run, run_scene
+from pfem_skfem.cutting import CuttingRun, resume_run, run_scene
 from pfem_skfem.cutting.run.driver import RunFolderError
 from pfem_skfem.io import VTKSeries, read_forces
+from conftest import coarse_scene
 
 ROOT = Path(__file__).resolve().parents[1]
-TRAVEL = 0.02
 #: a step in the middle of a remesh interval (explicit: ~140 steps per interval, implicit: 5)
 MID_INTERVAL = {"explicit": 333, "implicit": 23}
-
-
-def coarse_scene(scheme, travel=TRAVEL, **sections):
-    """The demo scene coarsened to ~300 particles, the tool touching from the start."""
-    scene = load_scene(demo_scene_path())
-    scene.data["scheme"]["name"] = scheme
-    scene.data["cut"].update({"travel_mm": travel, "start_gap_mm": 0.0})
-    scene.data["mesh"].update({"spacing_fine_mm": 0.05, "spacing_coarse_mm": 0.2, "h_min_mm": 0.012})
-    scene.data["output"].update({"plots": False, "checkpoint_every_mm": 0.004, "frame_every_mm": 0.005,
-                                 "steady_window_mm": None})
-    for section, values in sections.items():
-        scene.data[section].update(values)
-    return scene
 
 
 @pytest.fixture(scope="module")
@@ -165,7 +152,7 @@ def test_killed_run_resumes_from_its_last_checkpoint_to_the_uninterrupted_run(tm
 _CHILD = """
 import sys
 sys.path.insert(0, {tests!r})
-from test_resume import coarse_scene
+from conftest import coarse_scene
 from pfem_skfem.cutting import run_scene
 run_scene(coarse_scene("explicit"), {out!r}, progress=False)
 """

@@ -1,4 +1,4 @@
-"""Richardson extrapolation and the GCI (``validation/richardson.py``, issue 15 item 1).
+"""Richardson extrapolation and the GCI (``validation/verification/richardson.py``, issue 15 item 1).
 
 Every sequence here is an exact power law f(h) = f0 + C h^p sampled in floating point, so the
 recovered order and limit must equal p and f0 to round-off. The tolerance is the round-off bound
@@ -21,14 +21,14 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import validation_scripts
+from conftest import validation_script
 
 ROOT = Path(__file__).resolve().parents[1]
 EPS = np.finfo(float).eps
 
 
 def _load():
-    return validation_scripts.load("richardson")
+    return validation_script("richardson")
 
 
 rich = _load()
@@ -271,7 +271,7 @@ def test_result_is_json_and_the_command_line_prints_it():
     data = json.loads(json.dumps(res.to_dict()))
     assert data["convergence"] == "monotone" and data["approx_rel_error"][-1] is None
     assert "extrapolated" in res.describe()
-    out = subprocess.run([sys.executable, str(ROOT / "validation" / "richardson.py"), "0.002:181.1",
+    out = subprocess.run([sys.executable, str(ROOT / "validation" / "verification" / "richardson.py"), "0.002:181.1",
                           "0.004:181.9", "0.008:183.4", "--json"], capture_output=True, text=True,
                          check=True).stdout
     assert json.loads(out)["extrapolated"] == pytest.approx(res.extrapolated, rel=1e-15)
@@ -280,7 +280,7 @@ def test_result_is_json_and_the_command_line_prints_it():
 # --------------------------------------------------------------------------- converged_reference.py
 
 def _load_reference():
-    return validation_scripts.load("converged_reference")
+    return validation_script("converged_reference")
 
 
 LEVELS = [(0.05, 0.2, 0.008), (0.0353553391, 0.141421356, 0.00565685425), (0.025, 0.1, 0.004),
@@ -512,7 +512,7 @@ def test_a_mesh_study_of_another_model_is_its_own_section_and_never_the_papers_e
     model, gives it no paper values, and mesh_error_bars ignores it: the paper's numbers get the
     bar of the paper's model only."""
     cr = _load_reference()
-    meb = validation_scripts.load("mesh_error_bar")
+    meb = validation_script("common")
     assert cr.model_of({}) == "paper"
     assert cr.model_of({"physics": {"thermal": False}, "tool": {"friction": 0.3}}) == "isothermal, friction 0.3"
     assert cr.model_of({"physics": {"conduction": False, "rate_dependent": False}}) == \

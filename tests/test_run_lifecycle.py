@@ -6,8 +6,6 @@ Tiny coarse cuts of the demo scene (tests/test_resume.py's ``coarse_scene``), se
 
 import json
 import logging
-import sys
-from pathlib import Path
 
 import meshio
 import numpy as np
@@ -17,8 +15,7 @@ from pfem_skfem.cutting import CuttingRun, RunFailure, main, resume_run, run_sce
 from pfem_skfem.cutting.run import driver as run_module
 from pfem_skfem.io import VTKSeries, read_forces
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from test_resume import coarse_scene  # noqa: E402
+from conftest import coarse_scene, validation_script
 
 
 class _StepLog(CuttingRun):
@@ -53,12 +50,7 @@ def test_the_reduced_cut_of_0_03_mm_finishes(tmp_path):
     """The case of the issue: the reduced 10 m/s explicit cut over 0.03 mm landed on its travel with
     a last step of 1.2e-12 s after 8.9e-10 s ones and stopped at step 2885 of 2886 with "energy
     balance violated ... 7.6 %" (the contact's velocity jump g/h of a 1e-3 h step); it completes."""
-    import importlib.util
-    spec = importlib.util.spec_from_file_location(
-        "reduced_cut", Path(__file__).resolve().parents[1] / "validation" / "reduced_cut.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    scene = mod.reduced_scene(0.03)
+    scene = validation_script("reduced_cut").reduced_scene(0.03)
     scene.data["output"]["plots"] = False
     summary = run_scene(scene, tmp_path / "cut", scheme="explicit", progress=False)
     assert summary["status"] == "completed" and summary["steps"] == 2886

@@ -8,7 +8,7 @@ so every error, the knob's own error, the Pareto front and the cheapest case wit
 import math
 
 import pytest
-import validation_scripts
+from conftest import validation_script
 
 from pfem_skfem.cutting.study.table import COLUMNS, write_tables
 
@@ -48,7 +48,7 @@ def study(tmp_path):
 
 
 def test_errors_against_the_richardson_reference_and_the_knob_itself(study):
-    mod = validation_scripts.load("speed_accuracy")
+    mod = validation_script("speed_accuracy")
     cs = mod.cases(mod.read_rows(study))
     ref = mod.references(cs)
     assert ref[("explicit", "Fc_N_per_mm")]["method"] == "Richardson"
@@ -71,7 +71,7 @@ def test_errors_against_the_richardson_reference_and_the_knob_itself(study):
 
 
 def test_cheapest_within_the_tolerance_and_the_pareto_front(study, tmp_path):
-    mod = validation_scripts.load("speed_accuracy")
+    mod = validation_script("speed_accuracy")
     cs = mod.cases(mod.read_rows(study))
     es = mod.errors(cs, mod.references(cs))
     # explicit, F_c within 2 % of 180 (3.6 N): only h 0.004 (+3.2 N; F_f +1.6 N = 2.7 %: out) ...
@@ -98,7 +98,7 @@ def test_repeatability_of_the_same_cases_run_twice(study):
     """Two runs of the same study: an unchanged case counts as the same forces; the largest change
     of each force names its case; the CPU ratios are sorted now / before; pending and missing cases
     are left out."""
-    sa = validation_scripts.load("speed_accuracy")
+    sa = validation_script("speed_accuracy")
     before = sa.read_rows(study)
     now = [dict(r) for r in before]
     for r in now:

@@ -9,12 +9,12 @@ regenerating a results table, run::
     python validation/readme_status.py            # rewrite the block in README.md
     python validation/readme_status.py --check    # exit 1 if README.md is out of date
 
-Sources: ``paper_comparison.csv`` (``validation/paper_comparison.py`` over the full 10 m/s runs),
-``reduced_cut.csv`` (``validation/reduced_cut.py --quick``), ``scheme_agreement.csv``
-(``validation/scheme_agreement.py --quick``), ``locking.csv`` (``validation/locking.py``),
-``nodal_pressure.csv`` (``validation/nodal_pressure_cut.py --quick``),
-``contact_convergence_steps.csv`` / ``_kappa.csv`` (``validation/contact_convergence.py --only steps``
-/ ``--only kappa``), ``converged_reference.csv`` (``validation/converged_reference.py`` over the
+Sources: ``paper_comparison.csv`` (``validation/paper/paper_comparison.py`` over the full 10 m/s runs),
+``reduced_cut.csv`` (``validation/paper/reduced_cut.py --quick``), ``scheme_agreement.csv``
+(``validation/decisions/scheme_agreement.py --quick``), ``locking.csv`` (``validation/decisions/locking.py``),
+``nodal_pressure_cut.csv`` (``validation/decisions/nodal_pressure_cut.py --quick``),
+``contact_convergence_steps.csv`` / ``_kappa.csv`` (``validation/decisions/contact_convergence.py --only steps``
+/ ``--only kappa``), ``converged_reference.csv`` (``validation/verification/converged_reference.py`` over the
 mesh studies).
 """
 
@@ -29,7 +29,7 @@ HERE = Path(__file__).resolve().parent
 RESULTS = HERE / "results"
 README = HERE.parent / "README.md"
 sys.path.insert(0, str(HERE))
-from mesh_error_bar import mesh_error_bars  # noqa: E402
+from common import mesh_error_bars  # noqa: E402
 
 BEGIN = "<!-- status:begin: written by `python validation/readme_status.py` from validation/results/ -->"
 END = "<!-- status:end -->"
@@ -105,12 +105,12 @@ def status_block() -> str:
     hmins = " / ".join(f"{_f(r, 'h_min_mm'):.4g}" for r in lock)
     lines.append(f"- Locking: the irreducible element raises F_c by {excess} at h_min = {hmins} mm "
                  f"(`validation/results/locking.md`; the paper reports +6 % on its mesh).")
-    nodal = {r["formulation"]: r for r in _rows("nodal_pressure.csv")}
+    nodal = {r["formulation"]: r for r in _rows("nodal_pressure_cut.csv")}
     if "nodal_pressure" in nodal:
         m, n_ = nodal["mixed"], nodal["nodal_pressure"]
         lines.append(f"- On the reduced cut the nodal pressure element gives F_c = {_f(n_, 'Fc_N_per_mm'):.1f} N/mm "
                      f"against the mixed element's {_f(m, 'Fc_N_per_mm'):.1f} at {_f(n_, 'ms_per_step'):.3f} against "
-                     f"{_f(m, 'ms_per_step'):.3f} ms per step (`validation/results/nodal_pressure.md`).")
+                     f"{_f(m, 'ms_per_step'):.3f} ms per step (`validation/results/nodal_pressure_cut.md`).")
     lines.append(END)
     return "\n".join(lines)
 

@@ -3,12 +3,12 @@
 Issue 11 item 3: the implicit step's convergence test (Eqs. 63–64) has a residual half
 (‖R‖ ≤ TOL · scale) and a correction half (‖Δū‖ ≤ TOL ‖ū‖, ‖Δp‖ ≤ TOL ‖p‖). The residual half stays
 at ``[implicit] tolerance`` = 1e-4; this script runs the reduced 10 m/s cut of
-:mod:`reduced_cut` (0.2 mm with ``--quick``, 0.4 mm otherwise) with ``[implicit]
+``paper/reduced_cut.py`` (0.2 mm with ``--quick``, 0.4 mm otherwise) with ``[implicit]
 correction_tolerance`` = 1e-4, 1e-3 and 1e-2 and reports the steady forces, their change against
 1e-4, the Newton iterations per step and the wall and CPU time of each run. The scene default may
 be looser than 1e-4 only where the forces move by less than 0.5 % (the issue's bound).
 
-    python validation/newton_tolerance.py --quick      # 3 runs of 0.2 mm (minutes)
+    python validation/decisions/newton_tolerance.py --quick      # 3 runs of 0.2 mm (minutes)
 
 Writes ``validation/results/newton_tolerance.{md,csv}`` (unless ``--no-write``).
 """
@@ -23,9 +23,10 @@ import time
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
-sys.path.insert(0, str(HERE))
+sys.path.insert(0, str(HERE.parent))  # validation/: common.py
+from common import RESULTS  # noqa: E402
 
-from reduced_cut import reduced_scene  # noqa: E402
+from common import reduced_scene  # noqa: E402
 
 VALUES = (1e-4, 1e-3, 1e-2)
 COLUMNS = ("correction_tolerance", "Fc", "Ff", "dFc_pct", "dFf_pct", "newton_per_step", "steps",
@@ -58,7 +59,7 @@ def run(quick: bool = False, out: str | Path = "runs/newton_tolerance", values=V
     return {"travel_mm": travel, "residual_tolerance": 1e-4, "rows": rows}
 
 
-def write(res: dict, folder: Path = HERE / "results") -> None:
+def write(res: dict, folder: Path = RESULTS) -> None:
     """``newton_tolerance.csv`` (every column) and ``.md`` (the table and how it was made)."""
     folder.mkdir(parents=True, exist_ok=True)
     with open(folder / "newton_tolerance.csv", "w", newline="") as fh:
@@ -69,10 +70,10 @@ def write(res: dict, folder: Path = HERE / "results") -> None:
     lines = [
         "# Newton correction tolerance: forces and cost",
         "",
-        f"Reduced 10 m/s implicit cut ({res['travel_mm']} mm of travel, `validation/reduced_cut.py`'s "
+        f"Reduced 10 m/s implicit cut ({res['travel_mm']} mm of travel, `validation/paper/reduced_cut.py`'s "
         f"mesh), residual tolerance {res['residual_tolerance']:g} kept; only `[implicit] "
         "correction_tolerance` changes. Changes are against 1e-4. Written by "
-        "`python validation/newton_tolerance.py" + (" --quick" if res["travel_mm"] < 0.3 else "") + "`.",
+        "`python validation/decisions/newton_tolerance.py" + (" --quick" if res["travel_mm"] < 0.3 else "") + "`.",
         "",
         "| correction tol | F_c (N/mm) | F_f (N/mm) | ΔF_c (%) | ΔF_f (%) | Newton it./step | steps | wall (s) | CPU (s) |",
         "|---|---|---|---|---|---|---|---|---|",

@@ -20,7 +20,7 @@ For every VTK frame of a run folder this prints, against the tool travel:
 A single frame is one step: its plastic power is as noisy as the step's contact force, so read the
 trend over frames rather than one row. Usage::
 
-    python validation/diagnose_cut.py runs/aisi4340_10_implicit [--write validation/results/x.md]
+    python validation/decisions/diagnose_cut.py runs/aisi4340_10_implicit [--write validation/results/x.md]
 """
 
 from __future__ import annotations
@@ -32,9 +32,9 @@ from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # validation/: common.py
 
-from legacy_names import read_forces  # noqa: E402  (runs made before the rename)
+from common import read_forces  # noqa: E402  (runs made before the rename)
 
 
 def _frames(run_dir: Path):

@@ -7,7 +7,7 @@ Run the paper's case first (hours for the explicit scheme at low speeds), e.g.::
 
 then::
 
-    python validation/paper_comparison.py runs/aisi4340_10_implicit runs/aisi4340_10_explicit
+    python validation/paper/paper_comparison.py runs/aisi4340_10_implicit runs/aisi4340_10_explicit
 
 prints one row per run beside the paper's numbers and writes ``validation/results/paper_comparison.md``
 (``--no-write`` to skip). A run that is still going (or was interrupted) is reported with the
@@ -23,42 +23,9 @@ import sys
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
-sys.path.insert(0, str(HERE))
-
-from legacy_names import read_forces, read_summary  # noqa: E402  (runs made before the rename)
-
-#: Table 4 (1 mm of travel): computing time (h) and steps, implicit / explicit, per speed (m/s)
-TABLE4 = {1: (0.96, 37.47, 2500, 2199931), 3: (0.88, 11.80, 2500, 754218),
-          5: (0.87, 6.74, 2500, 441179), 7: (0.88, 5.40, 2500, 331578),
-          10: (0.87, 3.53, 2500, 230956), 13: (0.88, 2.73, 2500, 176825),
-          15: (0.87, 2.18, 2500, 145634), 17: (0.89, 2.11, 2500, 128194),
-          20: (0.97, 1.70, 2500, 110751)}
-#: Table 5 (0.5 mm of travel): computing time (h) and steps, implicit / explicit, per speed (m/s)
-TABLE5 = {20: (0.43, 0.57, 1250, 49415), 23: (0.42, 0.51, 1250, 45725), 25: (0.46, 0.50, 1250, 43456),
-          26: (0.43, 0.43, 1250, 39278), 27: (0.45, 0.41, 1250, 38348),
-          28: (0.43, 0.40, 1250, 37967), 29: (0.44, 0.38, 1250, 36719), 30: (0.43, 0.33, 1250, 33430)}
-#: Table 6: steady cutting / feed force (N), implicit and explicit, per speed (m/s)
-TABLE6 = {1: {"implicit": (195.5, 45.4), "explicit": (192.0, 45.2)},
-          3: {"implicit": (181.9, 55.1), "explicit": (180.4, 53.9)},
-          5: {"implicit": (180.0, 58.7), "explicit": (179.2, 57.1)},
-          7: {"implicit": (179.8, 60.2), "explicit": (179.2, 58.5)},
-          10: {"implicit": (180.2, 61.3), "explicit": (179.7, 59.6)},
-          13: {"implicit": (180.6, 61.7), "explicit": (180.2, 60.1)},
-          15: {"implicit": (180.7, 62.0), "explicit": (180.4, 60.2)},
-          17: {"implicit": (180.1, 62.3), "explicit": (180.7, 60.4)},
-          20: {"implicit": (181.2, 62.3), "explicit": (180.9, 60.7)}}
-#: field maxima quoted in docs/physics.md §8: von Mises (MPa), temperature (K), strain rate (1/s)
-FIELDS = {1: (1377.0, 686.0, 5e4), 10: (1344.0, 920.0, 7e5)}
-
-
-def wall_seconds(wall: dict) -> float:
-    """Wall time of a run (s): its ``total``, or the sum of the phases if that is larger.
-
-    The phases are timed inside the loop and always carried across a resume; ``total`` of runs
-    started before the resume accounting was fixed misses the segments before a resume, so it
-    can be the smaller of the two."""
-    phases = sum(v for k, v in wall.items() if k != "total")
-    return max(wall.get("total", 0.0), phases)
+sys.path.insert(0, str(HERE.parent))  # validation/: common.py
+from common import (FIELDS, RESULTS, TABLE4, TABLE5, TABLE6, predict_seconds,  # noqa: E402,F401  (the paper's
+                    read_forces, read_summary, speed_model, wall_seconds)       # numbers; old force names)
 
 
 def row(run_dir: Path) -> dict:
@@ -91,10 +58,10 @@ def row(run_dir: Path) -> dict:
 
 
 def table(rows: list[dict], bars: dict | None = None) -> str:
-    """The runs' table; ``bars`` (:func:`mesh_error_bar.mesh_error_bars`) puts the mesh error bar
+    """The runs' table; ``bars`` (:func:`common.mesh_error_bars`) puts the mesh error bar
     of the paper's mesh beside the forces and the maximum temperature of a mixed-element run at a
     speed that has a mesh study."""
-    from mesh_error_bar import with_bar
+    from common import with_bar
 
     bars = bars or {}
     fmt = lambda v, f: "–" if v is None else format(v, f)  # noqa: E731
@@ -117,49 +84,6 @@ def table(rows: list[dict], bars: dict | None = None) -> str:
             f"{cell(r['max_temperature_K'], fmt(pf[1], '.0f'), 'max_temperature_K', '.0f')} | "
             f"{r['max_strain_rate_1_s']:.1e} ({fmt(pf[2], '.0e')}) | {r['particles']} |")
     return "\n".join(lines)
-
-
-def speed_model(explicit: dict, implicit: dict) -> tuple[list[dict], float]:
-    """Table 4 predicted from one explicit and one implicit run at the same speed V₀.
-
-    Per mm of travel, an explicit run takes ``steps(V) = steps(V₀)·V₀/V`` steps (its stable step is
-    set by the mesh, not by the speed), each costing what it cost at V₀ (solve + contact), plus
-    remeshing and output, which are paid per mm; an implicit run takes the same 2500 steps per mm at
-    every speed, so its time per mm is taken as constant. Both assume the mesh (particle count)
-    does not depend on the speed. Returns the rows for the paper's speeds and the crossover speed
-    where the two times are equal.
-    """
-    v0, per_step_e, steps_mm_e0, fixed_mm_e, implicit_mm = _model_terms(explicit, implicit)
-    rows = []
-    for v, paper in sorted(TABLE4.items()):
-        steps_e = steps_mm_e0 * v0 / v
-        rows.append({"speed_m_s": v, "implicit_h": implicit_mm / 3600.0,
-                     "explicit_h": (per_step_e * steps_e + fixed_mm_e) / 3600.0,
-                     "explicit_steps": steps_e, "paper": paper})
-    crossover = per_step_e * steps_mm_e0 * v0 / max(implicit_mm - fixed_mm_e, 1e-30)
-    return rows, crossover
-
-
-def _model_terms(explicit: dict, implicit: dict):
-    """(V₀, explicit s per step, explicit steps per mm at V₀, explicit remesh + output s per mm,
-    implicit s per mm) of the measured pair, the terms of :func:`speed_model`."""
-    v0 = explicit["speed_m_s"]
-    if implicit["speed_m_s"] != v0:
-        raise ValueError("the speed model needs an explicit and an implicit run at the same speed")
-    we, wi = explicit["wall_s"], implicit["wall_s"]
-    per_step_e = (we["solve"] + we.get("contact", 0.0)) / explicit["steps"]
-    steps_mm_e0 = explicit["steps"] / explicit["travel_mm"]
-    fixed_mm_e = (we.get("remesh", 0.0) + we.get("output", 0.0)) / explicit["travel_mm"]
-    return v0, per_step_e, steps_mm_e0, fixed_mm_e, wall_seconds(wi) / implicit["travel_mm"]
-
-
-def predict_seconds(explicit: dict, implicit: dict, speed: float, travel_mm: float) -> tuple[float, float]:
-    """The model of :func:`speed_model` at any ``speed`` (m/s) and ``travel_mm``: the predicted wall
-    time (s) of an (implicit, explicit) run, from the pair ``explicit``, ``implicit`` measured at one
-    speed (same keys as for :func:`speed_model`). A predictor only: ``validation/paper_tables.py``
-    checks it against the measured rows."""
-    v0, per_step_e, steps_mm_e0, fixed_mm_e, implicit_mm = _model_terms(explicit, implicit)
-    return implicit_mm * travel_mm, (per_step_e * steps_mm_e0 * v0 / speed + fixed_mm_e) * travel_mm
 
 
 def speed_table(rows: list[dict], crossover: float) -> str:
@@ -224,7 +148,7 @@ def main(argv=None) -> int:
     ap.add_argument("runs", nargs="+", help="output folders of runs (with summary.json)")
     ap.add_argument("--no-write", action="store_true")
     args = ap.parse_args(argv)
-    from mesh_error_bar import mesh_error_bars
+    from common import mesh_error_bars
 
     rows = [row(Path(r)) for r in args.runs]
     bars = mesh_error_bars()
@@ -248,9 +172,9 @@ def main(argv=None) -> int:
         text += "\n\n" + speed_table(*speed_model(by_scheme[(v, "explicit")], by_scheme[(v, "implicit")]))
     print(text)
     if not args.no_write:
-        (HERE / "results").mkdir(exist_ok=True)
-        (HERE / "results" / "paper_comparison.md").write_text(text + "\n")
-        write_csv(rows, HERE / "results" / "paper_comparison.csv")
+        (RESULTS).mkdir(exist_ok=True)
+        (RESULTS / "paper_comparison.md").write_text(text + "\n")
+        write_csv(rows, RESULTS / "paper_comparison.csv")
     return 0
 
 

@@ -1,6 +1,6 @@
 """Implicit contact converged in the time step and in κ: the reduced cut over steps/mm and penalty.
 
-Issue 17 item 1. The reduced 10 m/s cut of ``validation/reduced_cut.py`` (0.2 mm with ``--quick``,
+Issue 17 item 1. The reduced 10 m/s cut of ``validation/paper/reduced_cut.py`` (0.2 mm with ``--quick``,
 initial spacing 0.025 mm, h_min 0.008 mm) run implicit with the augmented-Lagrangian contact
 (``[tool] contact = "augmented"``) for 500, 1,250, 2,500, 5,000 and 10,000 steps per mm at the
 default κ = 100·E·h_min, and at 2,500 steps/mm for κ = 30, 100, 300 and 3,000·E·h_min (two decades).
@@ -9,8 +9,8 @@ The steady F_c and F_f (second half of the travel) must agree within 2 % over th
 
 Usage::
 
-    python validation/contact_convergence.py --quick       # 0.2 mm of travel (about 10 min)
-    python validation/contact_convergence.py --quick --only steps
+    python validation/decisions/contact_convergence.py --quick       # 0.2 mm of travel (about 10 min)
+    python validation/decisions/contact_convergence.py --quick --only steps
 
 Writes ``validation/results/contact_convergence.{md,csv}``.
 """
@@ -22,83 +22,25 @@ import sys
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
-sys.path.insert(0, str(HERE))
+sys.path.insert(0, str(HERE.parent))  # validation/: common.py
+from common import RESULTS, run_one, sampling_error  # noqa: E402,F401  (run_one: one row, shared with other studies)
 
 STEPS_PER_MM = (500, 1250, 2500, 5000, 10000)
 PENALTY_E_HMIN = (30.0, 100.0, 300.0, 3000.0)
-
-
-def run_one(travel, steps_per_mm=2500, penalty_E_hmin=100.0, contact="augmented", out="runs/contact_convergence",
-            scheme="implicit", speed=None, edits=None, impact=None):
-    """One reduced cut; returns the row of the table (dict). Rows are cached in ``out/rows.json``
-    by tag, so an interrupted sweep resumes (delete the file to recompute)."""
-    import json
-
-    from legacy_names import renamed
-    from pfem_skfem.cutting import run_scene
-    from reduced_cut import reduced_scene
-
-    scene = reduced_scene(travel)
-    scene.data["implicit"]["steps_per_mm"] = float(steps_per_mm)
-    scene.data["tool"]["penalty_E_hmin"] = float(penalty_E_hmin)
-    scene.data["tool"]["contact"] = contact
-    if speed is not None:
-        scene.data["cut"]["speed_m_s"] = float(speed)
-    for (section, key), value in (edits or {}).items():
-        scene.data[section][key] = value
-    edits = {k: v for k, v in (edits or {}).items() if k != ("tool", "implicit_impact")}
-    if impact is not None:
-        scene.data["tool"]["implicit_impact"] = impact
-    tag = f"{scheme}_{contact}_{steps_per_mm}_{penalty_E_hmin:g}_{travel:g}" + "".join(
-        f"_{k}={v}" for (_, k), v in sorted(edits.items())) + ("" if speed in (None, 10.0) else f"_v{speed:g}")
-    if scheme == "implicit":
-        tag += "_" + scene.data["tool"]["implicit_impact"]
-    cache = Path(out) / "rows.json"
-    rows = {t: renamed(r) for t, r in json.loads(cache.read_text()).items()} if cache.exists() else {}
-    if tag in rows:
-        rows[tag].update(sampling_error(Path(out) / tag, scene))
-        return rows[tag]
-    s = run_scene(scene, Path(out) / tag, scheme=scheme, progress=False, overwrite=True)
-    rows[tag] = {"scheme": scheme, "contact": contact, "impact": scene.data["tool"]["implicit_impact"], "steps_per_mm": steps_per_mm,
-            "penalty_E_hmin": penalty_E_hmin, "Fc_N_per_mm": s["steady"]["Fc_N_per_mm"],
-            "Ff_N_per_mm": s["steady"]["Ff_N_per_mm"],
-            "steps": s["steps"], "particles_end": s["particles_end"],
-            "newton_per_step": s.get("newton_iterations_per_step"),
-            "max_penetration_mm": s["max_penetration_mm"], "wall_s": s["wall_time_s"]["total"]}
-    rows[tag].update(sampling_error(Path(out) / tag, scene))
-    cache.write_text(json.dumps(rows, indent=1))
-    return rows[tag]
-
-
-def sampling_error(folder, scene):
-    """Standard error (N) of the steady means F_c, F_f of a run from its ``forces.csv``: the standard
-    deviation of the low-pass filtered force over the window divided by √(window / wavelength),
-    the number of independent samples the filter leaves. Run-to-run differences below about twice
-    this are the sampling noise of the window, not a systematic effect."""
-    import numpy as np
-
-    from legacy_names import read_forces
-
-    d = read_forces(Path(folder) / "forces.csv")
-    a, b = scene.steady_window
-    w = (d["travel_mm"] >= a) & (d["travel_mm"] <= b)
-    n = max((b - a) / scene.data["output"]["filter_wavelength_mm"], 1.0)
-    return {"Fc_se_N_per_mm": float(d["Fc_filtered_N_per_mm"][w].std() / np.sqrt(n)),
-            "Ff_se_N_per_mm": float(d["Ff_filtered_N_per_mm"][w].std() / np.sqrt(n))}
 
 
 def cached(travel, steps_per_mm=2500, penalty_E_hmin=100.0, impact=None, out="runs/contact_convergence"):
     """The cached row of an implicit run (see :func:`run_one`), or None if it was not run."""
     import json
 
-    from legacy_names import renamed
+    from common import renamed
 
     cache = Path(out) / "rows.json"
     rows = {t: renamed(r) for t, r in json.loads(cache.read_text()).items()} if cache.exists() else {}
     tag = f"implicit_augmented_{steps_per_mm}_{penalty_E_hmin:g}_{travel:g}_{impact}"
     row = rows.get(tag)
     if row is not None and "Ff_se_N_per_mm" not in row and (Path(out) / tag).exists():
-        from reduced_cut import reduced_scene
+        from common import reduced_scene
         row.update(sampling_error(Path(out) / tag, reduced_scene(travel)))
     return row
 
@@ -134,7 +76,7 @@ def table(travel, by_steps, by_kappa) -> str:
              "(initial spacing 0.025 mm, h_min 0.008 mm; steady window = second half). "
              "Penetration tolerance 0.005 h_min = 4e-5 mm. ± is the sampling error of the window's "
              "mean (std of the filtered force / √(window / filter wavelength)). Generated by "
-             "`python validation/contact_convergence.py --quick`.", ""]
+             "`python validation/decisions/contact_convergence.py --quick`.", ""]
     if by_steps:
         lines += ["Over the time step (κ = 100 E·h_min = 1.6e5 N/mm):", "", head] + [row(r) for r in by_steps]
         lines += ["", f"spread (max − min)/mean: F_c {100 * spread(by_steps, 'Fc_N_per_mm'):.2f} %, "
@@ -179,7 +121,7 @@ def main(argv=None) -> int:
              "from g = +0.05 h_min, elastic impact), the same cut gave F_f 60.0, 59.6, 59.8, 56.9, 53.2 N "
              "for 500 … 10,000 steps/mm (issue 17).\n")
     print(text)
-    res = HERE / "results"
+    res = RESULTS
     res.mkdir(exist_ok=True)
     suffix = "" if args.only is None else f"_{args.only}"
     (res / f"contact_convergence{suffix}.md").write_text(text)

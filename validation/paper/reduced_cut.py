@@ -10,9 +10,9 @@ of cut), the area is conserved through every remesh, no particle ends inside the
 
 Usage::
 
-    python validation/reduced_cut.py            # 0.4 mm of travel, both schemes (minutes)
-    python validation/reduced_cut.py --quick    # 0.2 mm (the test suite's setting)
-    python validation/reduced_cut.py --json     # one JSON object with every number
+    python validation/paper/reduced_cut.py            # 0.4 mm of travel, both schemes (minutes)
+    python validation/paper/reduced_cut.py --quick    # 0.2 mm (the test suite's setting)
+    python validation/paper/reduced_cut.py --json     # one JSON object with every number
 
 Writes ``validation/results/reduced_cut.{md,csv}`` (unless ``--no-write``) and the runs' output
 folders under ``--out`` (default ``runs/reduced_cut``).
@@ -26,26 +26,11 @@ import sys
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE.parent))  # validation/: common.py
+from common import COARSE, RESULTS, reduced_scene  # noqa: E402,F401  (COARSE, reduced_scene: the reduced cut)
+
 PAPER_TABLE6_10MS = {"implicit": {"Fc_N_per_mm": 180.2, "Ff_N_per_mm": 61.3},
                      "explicit": {"Fc_N_per_mm": 179.7, "Ff_N_per_mm": 59.6}}
-
-COARSE = {"mesh": {"spacing_fine_mm": 0.025, "spacing_coarse_mm": 0.15, "h_min_mm": 0.008},
-          "output": {"frame_every_mm": 0.05, "plots": False, "checkpoint_every_mm": 1.0}}
-
-
-def reduced_scene(travel: float, speed: float = 10.0):
-    """The paper's scene at ``speed`` m/s (``scenes/aisi4340_<speed>.toml``, or the 10 m/s scene
-    at that speed if there is none), coarsened (``COARSE``) and cut short to ``travel`` mm."""
-    from pfem_skfem.cutting import load_scene
-
-    path = HERE / "scenes" / f"aisi4340_{speed:g}.toml"
-    scene = load_scene(path if path.exists() else HERE / "scenes" / "aisi4340_10.toml")
-    scene.data["cut"]["speed_m_s"] = float(speed)
-    for section, values in COARSE.items():
-        scene.data[section].update(values)
-    scene.data["cut"]["travel_mm"] = travel
-    scene.data["output"]["steady_window_mm"] = [0.5 * travel, travel]
-    return scene
 
 
 def run(quick: bool = False, schemes=("explicit", "implicit"), out: str | Path = "runs/reduced_cut",
@@ -113,7 +98,7 @@ def main(argv=None) -> int:
     else:
         print(table(results))
     if not args.no_write:
-        res = HERE / "results"
+        res = RESULTS
         res.mkdir(exist_ok=True)
         (res / "reduced_cut.md").write_text(table(results) + "\n")
         with open(res / "reduced_cut.csv", "w") as fh:

@@ -1,39 +1,34 @@
 """The averaged nodal pressure element in the cut (issue 16): forces, pressure field and cost.
 
-The reduced 10 m/s cut of ``validation/reduced_cut.py`` (initial spacing 0.025 mm, h_min 0.008 mm)
+The reduced 10 m/s cut of ``validation/paper/reduced_cut.py`` (initial spacing 0.025 mm, h_min 0.008 mm)
 run with the explicit scheme and each formulation: ``mixed`` (P1/P1 + PPP, a pressure solve per
 step), ``nodal_pressure`` (averaged nodal pressure, no solve) and ``irreducible`` (P1, locks).
-Printed and written to ``validation/results/nodal_pressure.{md,csv}``: steady F_c and F_f, steps,
+Printed and written to ``validation/results/nodal_pressure_cut.{md,csv}``: steady F_c and F_f, steps,
 wall time and ms per step, particles, and the roughness of the final pressure field — the RMS
 jump of the nodal pressure across mesh edges over the RMS of the field about its mean (a
 checkerboard, the failure mode of equal-order elements without stabilization, shows as a
 roughness near or above 1; a smooth field on a fine mesh as a small one). With ``--plot`` the
-pressure maps of the cutting zone are drawn beside each other (``nodal_pressure_fields.png``).
+pressure maps of the cutting zone are drawn beside each other (``nodal_pressure_cut_fields.png``).
 
 Usage::
 
-    python validation/nodal_pressure_cut.py --quick    # 0.2 mm of travel (minutes)
-    python validation/nodal_pressure_cut.py            # 0.4 mm
+    python validation/decisions/nodal_pressure_cut.py --quick    # 0.2 mm of travel (minutes)
+    python validation/decisions/nodal_pressure_cut.py            # 0.4 mm
 """
 
 from __future__ import annotations
 
 import argparse
-import importlib.util
 import sys
 from pathlib import Path
 
 import numpy as np
 
 HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE.parent))  # validation/: common.py
+from common import RESULTS, reduced_scene  # noqa: E402
+
 FORMULATIONS = ("mixed", "nodal_pressure", "irreducible")
-
-
-def _reduced_cut():
-    spec = importlib.util.spec_from_file_location("reduced_cut", HERE / "reduced_cut.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
 
 
 def pressure_roughness(p: np.ndarray, triangles: np.ndarray) -> float:
@@ -49,11 +44,10 @@ def run(quick: bool = False, out: str | Path = "runs/nodal_pressure_cut", progre
     """Run the reduced cut once per formulation; return the measured numbers per formulation."""
     from pfem_skfem.cutting import run_scene
 
-    rc = _reduced_cut()
     travel = 0.2 if quick else 0.4
     rows = {}
     for formulation in FORMULATIONS:
-        scene = rc.reduced_scene(travel)
+        scene = reduced_scene(travel)
         scene.data["scheme"]["formulation"] = formulation
         folder = Path(out) / formulation
         summary = run_scene(scene, folder, scheme="explicit", progress=progress, overwrite=True)
@@ -123,10 +117,10 @@ def main(argv=None) -> int:
     text = table(results)
     print(text)
     if not args.no_write:
-        res = HERE / "results"
+        res = RESULTS
         res.mkdir(exist_ok=True)
-        (res / "nodal_pressure.md").write_text(text + "\n")
-        with open(res / "nodal_pressure.csv", "w") as fh:
+        (res / "nodal_pressure_cut.md").write_text(text + "\n")
+        with open(res / "nodal_pressure_cut.csv", "w") as fh:
             fh.write("formulation,travel_mm,Fc_N_per_mm,Ff_N_per_mm,steps,ms_per_step,solve_ms_per_step,"
                      "particles_end,"
                      "pressure_roughness\n")
@@ -136,7 +130,7 @@ def main(argv=None) -> int:
                          f"{row['ms_per_step']:.4f},{row['solve_ms_per_step']:.4f},{row['particles_end']},"
                          f"{'' if row['pressure_roughness'] is None else round(row['pressure_roughness'], 4)}\n")
         if args.plot:
-            plot(results, res / "nodal_pressure_fields.png")
+            plot(results, res / "nodal_pressure_cut_fields.png")
     return 0
 
 

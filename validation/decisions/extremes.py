@@ -2,7 +2,7 @@
 
 Each case is the paper's scene (``validation/scenes/aisi4340_10.toml``) on a reduced workpiece and
 mesh (``BASE``: 1 mm × 0.5 mm instead of 2 mm × 0.5 mm, the coarse cloud of
-``validation/reduced_cut.py``: spacing 0.025 mm in the cut layer, h_min 0.008 mm) over a short
+``validation/paper/reduced_cut.py``: spacing 0.025 mm in the cut layer, h_min 0.008 mm) over a short
 tool travel (0.04 mm unless the case says otherwise), with one axis moved: cutting speed, explicit
 CFL factor and step rule, implicit steps per mm, tool radius, rake and flank angles, depth of cut,
 initial temperature, friction, mesh size, formulation. Both schemes where the cost allows.
@@ -27,12 +27,12 @@ Every case runs in its own process (``--worker``) under a timeout, and ends in o
 
 Usage::
 
-    python validation/extremes.py                    # the whole matrix, one case at a time (86 cases, ~11 min)
-    python validation/extremes.py --quick            # the fast subset of tests/test_extremes.py (~30 s)
-    python validation/extremes.py --only speed       # cases whose name contains "speed"
-    python validation/extremes.py --list             # the case names
-    python validation/extremes.py --json --no-write  # one JSON object on stdout, no results page
-    python validation/extremes.py --reread          # rewrite the results page from the records in --out
+    python validation/decisions/extremes.py                    # the whole matrix, one case at a time (86 cases, ~11 min)
+    python validation/decisions/extremes.py --quick            # the fast subset of tests/test_extremes.py (~30 s)
+    python validation/decisions/extremes.py --only speed       # cases whose name contains "speed"
+    python validation/decisions/extremes.py --list             # the case names
+    python validation/decisions/extremes.py --json --no-write  # one JSON object on stdout, no results page
+    python validation/decisions/extremes.py --reread          # rewrite the results page from the records in --out
 
 Writes ``validation/results/extremes.{md,csv}`` (unless ``--no-write``; never for ``--quick`` or
 ``--only``, which are partial) and each case's run folder under ``--out`` (default
@@ -54,9 +54,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
-ROOT = HERE.parent
+sys.path.insert(0, str(HERE.parent))  # validation/: common.py
+from common import RESULTS, SCENES  # noqa: E402
+ROOT = HERE.parents[1]
 
-#: The reduced scene every case starts from: the reduced cut's coarse cloud (validation/reduced_cut.py
+#: The reduced scene every case starts from: the reduced cut's coarse cloud (validation/paper/reduced_cut.py
 #: COARSE) on half the workpiece length (the far edge is 0.9 mm from the tool at the end of the
 #: travel), output reduced to what the checks read.
 BASE = {
@@ -163,7 +165,7 @@ def cases() -> list[Case]:
     c += _both("nodal_pressure", "scheme.formulation", "nodal_pressure",
                {"scheme": {"formulation": "nodal_pressure"}})
     # physics switches: adiabatic, isothermal, self-contact modelled (nothing lands in 0.04 mm:
-    # the model is on, validation/self_contact_cut.py shows the landing)
+    # the model is on, validation/decisions/self_contact_cut.py shows the landing)
     c += _both("adiabatic", "physics.conduction", False, {"physics": {"conduction": False}})
     c += _both("isothermal", "physics.thermal", False, {"physics": {"thermal": False}})
     c += _both("self_contact_on", "physics.self_contact", True, {"physics": {"self_contact": True}})
@@ -199,7 +201,7 @@ def scene_text(case: Case) -> str:
     out-of-range edit is refused by the scene schema as a user's file would be."""
     from pfem_skfem.cutting import load_scene
 
-    scene = load_scene(HERE / "scenes" / "aisi4340_10.toml")
+    scene = load_scene(SCENES / "aisi4340_10.toml")
     data = copy.deepcopy(scene.data)
     data["scene"]["name"] = case.name
     data["scheme"]["name"] = case.scheme      # the scene declares its scheme (no override)
@@ -429,7 +431,7 @@ def table(results: dict) -> str:
     """The results page (markdown)."""
     c = results["counts"]
     lines = [
-        "# Stability matrix (validation/extremes.py)",
+        "# Stability matrix (validation/decisions/extremes.py)",
         "",
         f"The paper's scene on a reduced workpiece and mesh ({json.dumps(BASE['workpiece'])}, "
         f"{json.dumps(BASE['mesh'])}), {TRAVEL} mm of travel unless the travel column says "
@@ -438,7 +440,7 @@ def table(results: dict) -> str:
         f"(`--max-hours` {BUDGET_S / 3600:.3g}) except the paper-size ones (`--max-hours` 0.5).",
         "",
         f"Outcomes: {c['completed-sane']} completed with sane results, {c['stopped-by-name']} "
-        f"stopped by name, {c['FAIL']} FAIL. Written by `python validation/extremes.py` (each case in "
+        f"stopped by name, {c['FAIL']} FAIL. Written by `python validation/decisions/extremes.py` (each case in "
         f"its own process, one at a time; the outcomes are defined in its docstring); wall = the "
         f"run in its process, estimate = the preflight estimate.",
         "",
@@ -560,7 +562,7 @@ def main(argv=None) -> int:
     else:
         print(table(results))
     if not args.no_write and not args.quick and args.only is None:
-        res = HERE / "results"
+        res = RESULTS
         res.mkdir(exist_ok=True)
         (res / "extremes.md").write_text(table(results))
         write_csv(results, res / "extremes.csv")

@@ -22,10 +22,10 @@ right edge, (48, 52); reference 16.4326 (converged nearly-incompressible solutio
 
 Every operator is a form of :mod:`pfem_skfem.fem.forms`. Usage::
 
-    python validation/cook_membrane.py                       # table, both formulations
-    python validation/cook_membrane.py --n 32 --formulation mixed --json
-    python validation/cook_membrane.py --plot cook.png --csv cook.csv
-    python validation/cook_membrane.py --quick               # n = 4 … 32 only
+    python validation/analytic/cook_membrane.py                       # table, both formulations
+    python validation/analytic/cook_membrane.py --n 32 --formulation mixed --json
+    python validation/analytic/cook_membrane.py --plot cook.png --csv cook.csv
+    python validation/analytic/cook_membrane.py --quick               # n = 4 … 32 only
 """
 
 from __future__ import annotations

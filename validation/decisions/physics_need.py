@@ -20,9 +20,9 @@ the tolerance (default 1 %).
 
 Usage::
 
-    python validation/physics_need.py                 # 10 and 27 m/s, 0.4 mm (about 20 min)
-    python validation/physics_need.py --quick         # 10 m/s, 0.1 mm, three variants (the test's)
-    python validation/physics_need.py --speeds 1 10 27 --travel 0.4
+    python validation/decisions/physics_need.py                 # 10 and 27 m/s, 0.4 mm (about 20 min)
+    python validation/decisions/physics_need.py --quick         # 10 m/s, 0.1 mm, three variants (the test's)
+    python validation/decisions/physics_need.py --speeds 1 10 27 --travel 0.4
 
 Writes ``validation/results/physics_need.md`` and ``.csv`` (unless ``--no-write``; ``--quick``
 writes nothing unless ``--out-page`` is given) and the runs under ``--out``
@@ -39,7 +39,8 @@ import time
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
-sys.path.insert(0, str(HERE))
+sys.path.insert(0, str(HERE.parent))  # validation/: common.py
+from common import RESULTS  # noqa: E402
 
 #: each variant's overrides of the scene, by section; "full" is the paper's model
 VARIANTS = {
@@ -62,7 +63,7 @@ def run(speeds=(10.0, 27.0), travel: float = 0.4, scheme: str = "explicit",
     """One row per (speed, variant): the measured outputs, wall and CPU time. ``variants``: names
     of :data:`VARIANTS` (default all, "full" first)."""
     from pfem_skfem.cutting import run_scene
-    from reduced_cut import reduced_scene
+    from common import reduced_scene
 
     # a short cut first, so that no variant's time includes loading the compiled kernels
     run_scene(reduced_scene(0.005), Path(out) / "warm_up", scheme=scheme, progress=False, overwrite=True)
@@ -240,13 +241,13 @@ def main(argv=None) -> int:
     else:
         rows = run(speeds, travel, out=args.out, progress=not args.json,
                    variants=QUICK_VARIANTS if args.quick else None)
-    command = "python validation/physics_need.py" + (" --quick" if args.quick else "") + (
+    command = "python validation/decisions/physics_need.py" + (" --quick" if args.quick else "") + (
         f" --speeds {' '.join(f'{s:g}' for s in speeds)}" if args.speeds else "") + (
         f" --travel {travel:g}" if args.travel else "")
     text = page(rows, args.tolerance / 100.0, command)
     if not args.no_write and not args.quick:
-        (HERE / "results" / "physics_need.md").write_text(text)
-        write_csv(rows, HERE / "results" / "physics_need.csv")
+        (RESULTS / "physics_need.md").write_text(text)
+        write_csv(rows, RESULTS / "physics_need.csv")
     print(json.dumps(changes(rows), indent=1, default=str) if args.json else text)
     return 0 if all(r["status"] == "completed" for r in rows) else 1
 

@@ -15,8 +15,8 @@ over a few elements make the discrete force somewhat higher; it must be steady a
 
 Usage::
 
-    python validation/slip_line_cut.py            # two meshes, 0.3 / 0.2 mm of travel (minutes)
-    python validation/slip_line_cut.py --quick    # the coarse mesh and one √2 coarser, 0.2 mm each (the test's)
+    python validation/analytic/slip_line_cut.py            # two meshes, 0.3 / 0.2 mm of travel (minutes)
+    python validation/analytic/slip_line_cut.py --quick    # the coarse mesh and one √2 coarser, 0.2 mm each (the test's)
 
 Results go to ``validation/results/slip_line_cut.md`` (``--no-write`` to skip).
 """
@@ -31,6 +31,8 @@ from pathlib import Path
 import numpy as np
 
 HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE.parent))  # validation/: common.py
+from common import RESULTS  # noqa: E402
 
 #: material and tool of the slip-line case, applied on top of the reduced 10 m/s scene
 SLIP_LINE = {"material": {"B_MPa": 0.0},
@@ -52,8 +54,7 @@ def slip_line_force(scene) -> float:
 
 def scene_for(travel: float, mesh: dict | None = None):
     """The reduced 10 m/s scene turned into the slip-line case."""
-    sys.path.insert(0, str(HERE))
-    from reduced_cut import reduced_scene
+    from common import reduced_scene
 
     scene = reduced_scene(travel)
     for section, values in SLIP_LINE.items():
@@ -116,8 +117,8 @@ def main(argv=None) -> int:
     text = table(results)
     print(json.dumps(results, indent=1) if args.json else text)
     if not args.no_write:
-        (HERE / "results").mkdir(exist_ok=True)
-        (HERE / "results" / "slip_line_cut.md").write_text(text + "\n")
+        (RESULTS).mkdir(exist_ok=True)
+        (RESULTS / "slip_line_cut.md").write_text(text + "\n")
     return 0
 
 

@@ -61,7 +61,7 @@ Usage::
     res.extrapolated, res.order, res.gci, res.error_bar, res.convergence
     print(res.describe())
 
-    python validation/richardson.py 0.002:181.1 0.004:181.9 0.008:183.4   # the same from a shell
+    python validation/verification/richardson.py 0.002:181.1 0.004:181.9 0.008:183.4   # the same from a shell
 """
 
 from __future__ import annotations

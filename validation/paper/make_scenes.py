@@ -2,7 +2,7 @@
 
 One file per cutting speed of Tables 4–6 (1 mm of travel up to 20 m/s, 0.5 mm above, Table 5),
 for the scheme given in the file (the CLI's ``--scheme`` runs the other). Every key is commented.
-Run: ``python validation/make_scenes.py``.
+Run: ``python validation/paper/make_scenes.py``.
 """
 
 from pathlib import Path
@@ -100,7 +100,7 @@ steady_window_mm = [{wa:g}, {wb:g}]       # travel window of the steady cutting 
 plots = true                      # write forces.png and fields.png at the end
 '''
 
-HERE = Path(__file__).parent / "scenes"
+HERE = Path(__file__).resolve().parents[1] / "scenes"
 
 
 def main():
