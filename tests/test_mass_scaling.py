@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from pfem_skfem.cutting import CuttingRun, RunFailure, SceneError, demo_scene_path, load_scene, parse_scene
-from pfem_skfem.cutting.scene.loader.meaning import scene_warnings
+from pfem_skfem.cutting.scene.meaning import scene_warnings
 from pfem_skfem.fem import Dirichlet, Problem, State
 from pfem_skfem.integrators import ExplicitIntegrator, stable_time_step
 from pfem_skfem.material import AISI_4340
