@@ -220,9 +220,9 @@ def test_overrides_with_spaces():
 
 
 def test_predict_seconds_is_speed_model():
-    """The helper of paper_comparison.py the page uses is the model of ``speed_model``, at any travel."""
-    _module()
-    from paper_comparison import predict_seconds, speed_model
+    """The helper the page uses (validation/common.py) is the model of ``speed_model``, at any travel."""
+    common = validation_script("common")
+    predict_seconds, speed_model = common.predict_seconds, common.speed_model
 
     e = {"speed_m_s": 10, "steps": 2000, "travel_mm": 1.0,
          "wall_s": {"solve": 150.0, "contact": 50.0, "remesh": 30.0, "output": 10.0, "total": 250.0}}
