@@ -1,4 +1,4 @@
-"""The page of the paper's study (validation/paper_tables.py) from a small fake set of study tables.
+"""The page of the paper's study (validation/paper/paper_tables.py) from a small fake set of study tables.
 
 A few rows per study, written into tmp_path: Table 4 as a study folder (results.csv with the force
 names of before issue 12, and final frames for the chip outlines), the others as the committed
@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 
 import pytest
-import validation_scripts
+from conftest import validation_script
 
 ROOT = Path(__file__).resolve().parents[1]
 COLUMNS = ("case", "scheme", "speed_m_s", "overrides", "state", "travel_mm", "steps",
@@ -23,7 +23,7 @@ COLUMNS = ("case", "scheme", "speed_m_s", "overrides", "state", "travel_mm", "st
 
 
 def _module():
-    return validation_scripts.load("paper_tables")
+    return validation_script("paper_tables")
 
 
 def _row(case, scheme, speed, state="done", travel=1.0, **kw):
@@ -220,9 +220,9 @@ def test_overrides_with_spaces():
 
 
 def test_predict_seconds_is_speed_model():
-    """The helper of paper_comparison.py the page uses is the model of ``speed_model``, at any travel."""
-    _module()
-    from paper_comparison import predict_seconds, speed_model
+    """The helper the page uses (validation/common.py) is the model of ``speed_model``, at any travel."""
+    common = validation_script("common")
+    predict_seconds, speed_model = common.predict_seconds, common.speed_model
 
     e = {"speed_m_s": 10, "steps": 2000, "travel_mm": 1.0,
          "wall_s": {"solve": 150.0, "contact": 50.0, "remesh": 30.0, "output": 10.0, "total": 250.0}}

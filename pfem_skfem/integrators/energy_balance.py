@@ -80,7 +80,7 @@ class EnergyBalance:
         # the first contact of a run is a sudden start too: the tool has done no work before it
         # (scale_floor = 0: no work on earlier meshes either), so its O(h) start-up imbalance
         # would be judged against the impact energy alone (10 % at rake −30°, < 1 % two steps
-        # later; validation/extremes.py). Give it the same 10-step window as the run's start.
+        # later; validation/decisions/extremes.py). Give it the same 10-step window as the run's start.
         if impact and self.w_contact == 0.0 and self.scale_floor == 0.0:
             self._grace_until = max(self._grace_until, self.steps + 10)
         if self.steps > 0:

@@ -32,7 +32,7 @@ its constants come from:
   are those of the paper's 10 m/s scene, the typical scene; on another machine ``plan`` measures.
 
 The constants were fitted on the runs named above, so a check of the model must use others:
-``validation/plan_check.py`` compares the prediction with the measured CPU time of every finished
+``validation/verification/plan_check.py`` compares the prediction with the measured CPU time of every finished
 case of the committed study tables, and says which were used to fit. The prediction is CPU time of
 one single-threaded process; wall time equals it on a free core and grows with the load.
 Units: mm, s.

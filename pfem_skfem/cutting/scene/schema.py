@@ -221,7 +221,7 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "tolerance": Key(float, 1e-4, 0.0, 1e-2, lo_open=True,
                          doc="TOL of Eqs. 63–64 and 67–68"),
         # the correction half of Eqs. 63-64 alone (the residual half keeps `tolerance`). On the
-        # reduced implicit cut (validation/newton_tolerance.py --quick) 1e-4, 1e-3, 1e-2 give F_c
+        # reduced implicit cut (validation/decisions/newton_tolerance.py --quick) 1e-4, 1e-3, 1e-2 give F_c
         # within 0.0012 % and F_f within 0.001 % at 5.34, 4.82, 4.79 Newton iterations per step:
         # the default takes 1e-3, a decade inside the range where the forces do not move
         "correction_tolerance": Key(float, 1e-3, 0.0, 1e-2, lo_open=True,
@@ -234,7 +234,7 @@ SCHEMA: dict[str, dict[str, Key]] = {
         # the paper's mesh from the implicit bench checkpoint, 30 steps with 6 remeshes:
         # "zero" 6.4 Newton iterations per step, "previous" 5.3 with the increment carried over
         # each remesh (345 -> 217 ms CPU per step, the forces of the last step equal to 2e-6). The
-        # reduced cut (validation/reduced_cut.py, 0.4 mm): 5.52 -> 5.28 iterations, 58 -> 45 s CPU,
+        # reduced cut (validation/paper/reduced_cut.py, 0.4 mm): 5.52 -> 5.28 iterations, 58 -> 45 s CPU,
         # steady F_c / F_f 184.45 / 56.48 N/mm ("zero") and 185.49 / 56.62 ("previous") against
         # 185.0 / 56.6 at tolerance 1e-6: both inside the spread the tolerance itself leaves
         "predictor": Key(str, "previous", choices=("zero", "previous"),
