@@ -184,9 +184,9 @@ def _check(args) -> int:
     from ..scene import load_scene
 
     scene = load_scene(args.scene, args.scheme)
-    scheme = scene["scheme"]["name"]
-    print(f"{args.scene}: valid scene '{scene.name}' ({scheme}, {scene['cut']['speed_m_s']} m/s, "
-          f"{scene['cut']['travel_mm']} mm)")
+    scheme = scene.scheme.name
+    print(f"{args.scene}: valid scene '{scene.name}' ({scheme}, {scene.cut.speed_m_s} m/s, "
+          f"{scene.cut.travel_mm} mm)")
     _warn(scene)
     est = estimate(scene, scheme)
     print(est.describe())
@@ -204,7 +204,7 @@ def _prepare_run(args):
     from ..scene import demo_scene_path, load_scene
 
     scene = load_scene(args.scene or demo_scene_path(), args.scheme)
-    scheme = scene["scheme"]["name"]
+    scheme = scene.scheme.name
     if args.out is not None and not args.out.strip():
         raise InputError("--out must name a folder, got an empty string")
     if not (args.max_hours > 0):

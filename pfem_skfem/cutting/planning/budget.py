@@ -75,9 +75,8 @@ def format_duration(seconds: float) -> str:
 def particle_count(scene: Scene) -> int:
     """Particles of the initial graded cloud, counted row by row as
     :func:`~pfem_skfem.pfem.clouds.graded_workpiece` lays them (without building it)."""
-    w, m = scene.data["workpiece"], scene.data["mesh"]
-    L, H, fd, sf, sc = (w["length_mm"], w["height_mm"], m["fine_depth_mm"], m["spacing_fine_mm"],
-                        m["spacing_coarse_mm"])
+    w, m = scene.workpiece, scene.mesh
+    L, H, fd, sf, sc = w.length_mm, w.height_mm, m.fine_depth_mm, m.spacing_fine_mm, m.spacing_coarse_mm
     n_fine = max(1, round(fd / sf))
     total = (n_fine + 1) * (max(1, round(L / sf)) + 1)
     y, s = H - fd, fd / n_fine
@@ -105,10 +104,9 @@ def estimate(scene: Scene, scheme: str | None = None) -> Estimate:
     docstring). The explicit step is the stable step of the refined cut, capped by that of the
     initial mesh (:func:`~pfem_skfem.integrators.stable_time_step` with the scene's cfl, rule and
     mass scaling). Raises :class:`OutOfMemory` before building a cloud that would not fit."""
-    sc = scene.data
-    scheme = scheme or sc["scheme"]["name"]
+    scheme = scheme or scene.scheme.name
     n = particle_count(scene)
-    n_end = round(particles_at(scene, n, sc["cut"]["travel_mm"]))
+    n_end = round(particles_at(scene, n, scene.cut.travel_mm))
     per = BYTES_PER_PARTICLE[scheme]
     memory = BASE_BYTES + per * n_end
     avail = available_memory()
@@ -124,13 +122,13 @@ def estimate(scene: Scene, scheme: str | None = None) -> Estimate:
 
         state, tri, _ = initial_cloud(scene)
         n = state.x.shape[0]
-        problem = Problem(tri, scene.material(), formulation=sc["scheme"]["formulation"],
-                          thermal=sc["physics"]["thermal"], rate_dependent=sc["physics"]["rate_dependent"])
-        dt = stable_time_step(problem, state.x, cfl=sc["explicit"]["cfl"],
-                              rule=sc["explicit"]["time_step_rule"],
-                              mass_scaling=sc["explicit"]["mass_scaling"]).used
+        problem = Problem(tri, scene.material(), formulation=scene.scheme.formulation,
+                          thermal=scene.physics.thermal, rate_dependent=scene.physics.rate_dependent)
+        ex = scene.explicit
+        dt = stable_time_step(problem, state.x, cfl=ex.cfl, rule=ex.time_step_rule,
+                              mass_scaling=ex.mass_scaling).used
     else:
-        dt = 1.0 / (sc["implicit"]["steps_per_mm"] * scene.speed)
+        dt = scene.derived.implicit_dt
     pred = predict(scene, nominal_calibration(scheme, n, dt))
     return Estimate(scheme, n, pred.steps, pred.dt_s, pred.cpu_s, memory, avail, pred.particles_end)
 
@@ -140,7 +138,7 @@ def preflight(scene: Scene, scheme: str | None = None, *, max_hours: float = 24.
     """The :func:`estimate` of a run, after refusing one that cannot be run here: raises
     :class:`OutOfMemory`, or :class:`TooLong` for an explicit run estimated above ``max_hours``
     (unless ``force``), suggesting the implicit scheme."""
-    check_formulation(scene.data, scheme or scene.data["scheme"]["name"])
+    check_formulation(scene, scheme or scene.scheme.name)
     est = estimate(scene, scheme)
     if est.scheme == "explicit" and est.wall_s > 3600.0 * max_hours and not force:
         implicit = estimate(scene, "implicit")

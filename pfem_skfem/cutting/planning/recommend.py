@@ -45,8 +45,7 @@ def calibrate(scene: Scene, scheme: str, steps: int | None = None) -> Calibratio
     from ..run import CuttingRun
 
     n = CALIBRATION_STEPS[scheme] if steps is None else int(steps)
-    scene = Scene(data={k: dict(v) for k, v in scene.data.items()}, source=scene.source)
-    scene.data["output"]["plots"] = False
+    scene = scene.replace(output={"plots": False})
     cpu_all = time.process_time()
     with tempfile.TemporaryDirectory(prefix="pfem-plan-") as tmp:
         run = CuttingRun(scene, f"{tmp}/run", scheme=scheme, progress=False)
@@ -91,11 +90,11 @@ def plan(scene: Scene, *, schemes=("explicit", "implicit"), tolerance: float = 2
     ``validation/results/speed_accuracy.csv``, if given)."""
     from ..scene import check_formulation
 
-    out = {"scene": scene.name, "travel_mm": scene.data["cut"]["travel_mm"],
-           "speed_m_s": scene.data["cut"]["speed_m_s"], "tolerance_pct": tolerance, "schemes": {}}
+    out = {"scene": scene.name, "travel_mm": scene.cut.travel_mm,
+           "speed_m_s": scene.cut.speed_m_s, "tolerance_pct": tolerance, "schemes": {}}
     for scheme in schemes:
         try:
-            check_formulation(scene.data, scheme)
+            check_formulation(scene, scheme)
             cal = calibrate(scene, scheme)
         except SceneError as err:   # a scheme the scene cannot run is reported, not fatal
             out["schemes"][scheme] = {"refused": str(err)}

@@ -93,31 +93,29 @@ class Prediction:
 def particles_at(scene, n0: float, travel_mm: float) -> float:
     """Particles of the cut after ``travel_mm`` of travel from ``n0`` at the start, N₀ + A d/h_min²
     (B + s) (module docstring)."""
-    sc = scene.data
-    h = sc["mesh"]["h_min_mm"]
-    return n0 + A_GROWTH * sc["cut"]["depth_mm"] / (h * h) * (B_GROWTH + travel_mm)
+    h = scene.derived.h_min
+    return n0 + A_GROWTH * scene.cut.depth_mm / (h * h) * (B_GROWTH + travel_mm)
 
 
 def predict(scene, cal: Calibration) -> Prediction:
     """The whole run of ``cal.scheme`` on ``scene`` from its calibration (module docstring)."""
-    sc = scene.data
     mat = scene.material()
-    h, T = sc["mesh"]["h_min_mm"], sc["cut"]["travel_mm"]
+    h, T = scene.derived.h_min, scene.cut.travel_mm
     if cal.scheme == "explicit":
         c = math.sqrt(mat.E / mat.density)                        # mm/s
-        f = sc["explicit"]["mass_scaling"]
-        dt = min(cal.dt_s, K_DT * sc["explicit"]["cfl"] * h / c * math.sqrt(f))
-        steps = math.ceil(T / (scene.speed * dt) * (1 - 1e-12))
+        f = scene.explicit.mass_scaling
+        dt = min(cal.dt_s, K_DT * scene.explicit.cfl * h / c * math.sqrt(f))
+        steps = math.ceil(T / (scene.derived.speed * dt) * (1 - 1e-12))
     else:
-        steps = math.ceil(sc["implicit"]["steps_per_mm"] * T * (1 - 1e-12))
-        dt = 1.0 / (sc["implicit"]["steps_per_mm"] * scene.speed)
+        steps = math.ceil(scene.implicit.steps_per_mm * T * (1 - 1e-12))
+        dt = scene.derived.implicit_dt
     steps = max(1, steps)
     n_mean = particles_at(scene, cal.particles, 0.5 * T)   # N is linear in the travel
     n_end = particles_at(scene, cal.particles, T)
     power = 1.0 if cal.scheme == "explicit" else P_IMPLICIT
     scale = (n_mean / cal.particles) ** power
     per_step = cal.cpu_s_per_step * scale
-    remeshes = math.ceil(T / sc["remesh"]["every_mm"] * (1 - 1e-12))
+    remeshes = math.ceil(T / scene.remesh.every_mm * (1 - 1e-12))
     remeshing = remeshes * cal.cpu_s_per_remesh * scale
     cpu = steps * per_step + remeshing
     return Prediction(cal.scheme, int(steps), dt, n_mean, n_end, per_step, cpu, remeshes, remeshing,

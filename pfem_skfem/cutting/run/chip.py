@@ -125,6 +125,5 @@ def chip_of_checkpoint(run_dir: str | Path, layer: float = FACE_LAYER) -> dict:
     run_dir = Path(run_dir)
     scene = parse_scene((run_dir / "scene.toml").read_text())
     state, x0, _, _, _, _ = restore(read_checkpoint(run_dir / "checkpoint.npz"))
-    sc = scene.data
-    return chip(state.x, x0, scene.tool(), state.t, sc["workpiece"]["height_mm"],
-                sc["cut"]["depth_mm"], scene.steady_window, layer=layer)
+    return chip(state.x, x0, scene.tool(), state.t, scene.workpiece.height_mm,
+                scene.cut.depth_mm, scene.steady_window, layer=layer)

@@ -44,12 +44,12 @@ __all__ = ["chip_kinetic_ratio", "check"]
 def chip_kinetic_ratio(run, s: State) -> tuple[float, float, float]:
     """(r, KE_chip, E_int) of state ``s`` on the run's current mesh (module docstring), in
     (1, mJ, mJ); r = 0 without a chip, ∞ for a chip that moves while E_int ≤ 0."""
-    sc = run.scene.data
-    f = sc["explicit"]["mass_scaling"] if run.scheme == "explicit" else 1.0
+    sc = run.scene
+    f = sc.explicit.mass_scaling if run.scheme == "explicit" else 1.0
     n = s.x.shape[0]
     m = lumped_mass(run.problem.reference_volumes(s), run.triangles, f * run.material.density, n)
     ke_node = 0.5 * m * np.einsum("ij,ij->i", s.v, s.v)
-    chip = chip_particles(s.x, run.x0, sc["workpiece"]["height_mm"], sc["cut"]["depth_mm"])
+    chip = chip_particles(s.x, run.x0, sc.workpiece.height_mm, sc.cut.depth_mm)
     ke_chip = float(ke_node[chip].sum())
     e_int = run.c.tool_work_mJ - float(ke_node.sum())
     if ke_chip == 0.0:
@@ -71,8 +71,8 @@ def check(run, s: State) -> float:
     if r > c.inertia_peak_ratio:
         c.inertia_peak_ratio, c.inertia_peak_travel_mm = r, travel
         c.inertia_peak_chip_ke_mJ, c.inertia_peak_internal_mJ = ke_chip, e_int
-    ex = run.scene.data["explicit"]
-    f, limit = ex["mass_scaling"], ex["mass_scaling_kinetic_limit"]
+    ex = run.scene.explicit
+    f, limit = ex.mass_scaling, ex.mass_scaling_kinetic_limit
     if run.scheme == "explicit" and f > 1.0 and r > limit:
         raise NumericalFailure(
             f"chip inertia: the chip's kinetic energy {ke_chip:.3e} mJ is {r:.3g} of the internal "

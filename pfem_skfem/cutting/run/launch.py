@@ -43,7 +43,7 @@ def resume_run(out_dir: str | Path, *, progress: bool = True) -> dict:
     except (OSError, ValueError, AttributeError):
         pass   # no or unreadable summary (killed while writing it): the checkpoint decides
     travel = scene.speed * checkpoint.metadata(ck)["t"]
-    if status == "completed" or travel >= scene.data["cut"]["travel_mm"] * (1 - 1e-12):
+    if status == "completed" or travel >= scene.cut.travel_mm * (1 - 1e-12):
         raise RunFolderError(f"the run in {str(out)!r} is already completed ({travel:.6g} mm of "
                              f"travel): nothing to resume, its results are unchanged")
     run = CuttingRun(scene, out, scheme=checkpoint.metadata(ck)["scheme"], progress=progress, _resume=ck)

@@ -70,13 +70,14 @@ def melting(c: Counters, s: State, T_melt: float) -> dict:
     return out
 
 
-def inertia(c: Counters, explicit: dict, scheme: str) -> dict:
+def inertia(c: Counters, explicit, scheme: str) -> dict:
     """The chip inertia of a run (:mod:`.inertia_guard`): the mass scaling factor (1 for the
     implicit scheme), the guard's limit (None where it is off: f = 1 or implicit) and the peak of
     the chip's kinetic over the internal energy, with its travel (mm), the chip kinetic energy and
-    the internal energy there (mJ); ``explicit`` is the scene's ``[explicit]`` section."""
-    f = explicit["mass_scaling"] if scheme == "explicit" else 1.0
-    return {"mass_scaling": f, "kinetic_limit": explicit["mass_scaling_kinetic_limit"] if f > 1.0 else None,
+    the internal energy there (mJ); ``explicit`` is the scene's ``[explicit]`` section
+    (:class:`~pfem_skfem.cutting.scene.sections.ExplicitSection`)."""
+    f = explicit.mass_scaling if scheme == "explicit" else 1.0
+    return {"mass_scaling": f, "kinetic_limit": explicit.mass_scaling_kinetic_limit if f > 1.0 else None,
             "peak_chip_kinetic_ratio": c.inertia_peak_ratio, "peak_travel_mm": c.inertia_peak_travel_mm,
             "peak_chip_kinetic_mJ": c.inertia_peak_chip_ke_mJ, "peak_internal_mJ": c.inertia_peak_internal_mJ}
 
@@ -86,16 +87,16 @@ def summary(run, status: str) -> dict:
 
     It describes the run's current state (``run.state`` on ``run.triangles``); the field maxima
     are those of every written frame, every remesh and that state (:func:`track_maxima`)."""
-    c, sc, s = run.c, run.scene.data, run.state
+    c, sc, s = run.c, run.scene, run.state
     out = {
         "status": status,
         "scene": run.scene.name,
         "scheme": run.scheme,
-        "formulation": sc["scheme"]["formulation"],
-        "assembly": sc["scheme"]["assembly"],
-        "mass_scaling": sc["explicit"]["mass_scaling"] if run.scheme == "explicit" else 1.0,
-        "cutting_speed_m_s": sc["cut"]["speed_m_s"],
-        "travel_mm": round_to_resolution(run.travel, sc["output"]["force_every_mm"]),
+        "formulation": sc.scheme.formulation,
+        "assembly": sc.scheme.assembly,
+        "mass_scaling": sc.explicit.mass_scaling if run.scheme == "explicit" else 1.0,
+        "cutting_speed_m_s": sc.cut.speed_m_s,
+        "travel_mm": round_to_resolution(run.travel, sc.output.force_every_mm),
         "time_s": s.t,
         "steps": c.step,
         "time_step_s": run.dt,
@@ -116,9 +117,9 @@ def summary(run, status: str) -> dict:
         "max_temperature_K": c.max_temperature,
         "max_strain_rate_1_s": c.max_strain_rate,
         "above_melting": melting(c, s, run.material.T_melt),
-        "chip": chip(s.x, run.x0, run.tool0, s.t, sc["workpiece"]["height_mm"],
-                     sc["cut"]["depth_mm"], run.scene.steady_window),
-        "inertia": inertia(c, sc["explicit"], run.scheme),
+        "chip": chip(s.x, run.x0, run.tool0, s.t, sc.workpiece.height_mm,
+                     sc.cut.depth_mm, sc.steady_window),
+        "inertia": inertia(c, sc.explicit, run.scheme),
     }
     if run.scheme == "implicit":
         out["newton_iterations_per_step"] = c.newton_iterations / max(c.implicit_steps, 1)

@@ -92,7 +92,7 @@ def plot_run(run_dir, frame: int | None = None, *, out_dir=None, forces: bool = 
     tool = scene.tool().position(t)
     fields_png = out / "fields.png"
     plot_field_data(points, tri, pd, cd, fields_png, fields, tool, "auto",
-                    depth=scene.data["cut"]["depth_mm"],
+                    depth=scene.cut.depth_mm,
                     title=f"{scene.name}: frame {index}, t = {t:.4g} s, travel {travel:.4g} mm")
     forces_png, steady = None, {}
     if forces and (run / "forces.csv").is_file():

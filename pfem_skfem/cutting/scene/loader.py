@@ -4,8 +4,14 @@ Every key has a type, a unit (in its name: ``_mm``, ``_m_s``, ``_K``, …), an a
 default or "required". Unknown keys, missing required keys, wrong types and out-of-range values
 raise :class:`SceneError` naming the key and the allowed range before any work starts, and so
 do scenes that would run to an empty or null result
-(:func:`~pfem_skfem.cutting.scene.loader.meaning.check_meaning`). The shipped examples
+(:func:`~pfem_skfem.cutting.scene.meaning.check_meaning`). The shipped examples
 (``validation/scenes/*.toml``, ``pfem_skfem/scenes/demo.toml``) comment every key.
+
+A :class:`Scene` is typed and immutable: one frozen dataclass per section
+(:mod:`.sections`, generated from the schema), read as ``scene.mesh.h_min_mm``; an edit is
+:meth:`Scene.replace`, which validates the edited scene exactly as :func:`parse_scene` does and
+returns a new one. The absolute values derived from the keys (κ, tolerances, V in mm/s, the
+nominal implicit step, …) are :attr:`Scene.derived` (:mod:`.derived`).
 
 The scene is converted to the core's units (docs/physics.md §2: mm, s, N, MPa, K, t/mm³) here and only
 here: cutting speed m/s → mm/s, density kg/m³ → t/mm³, conductivity W/(m·K) = N/(s·K).
@@ -13,46 +19,197 @@ here: cutting speed m/s → mm/s, density kg/m³ → t/mm³, conductivity W/(m·
 
 from __future__ import annotations
 
+import copy
+import dataclasses
+import functools
 import math
 import re
 import tomllib
-from dataclasses import dataclass
+from collections.abc import Mapping
+from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
 
 from ...material import AISI_4340, JohnsonCook
 from ...contact import Tool
+from .derived import Derived
 from .errors import SceneError
 from .meaning import check_meaning
 from .schema import REQUIRED, SCHEMA, Key
+from .sections import (SECTIONS, CutSection, ExplicitSection, ImplicitSection, MaterialSection,
+                       MeshSection, OutputSection, PhysicsSection, RemeshSection, SceneSection,
+                       SchemeSection, ToolSection, WorkpieceSection, section_dict)
 
-__all__ = ["SceneError", "Scene", "load_scene", "parse_scene", "demo_scene_path", "SCHEMA"]
+__all__ = ["SceneError", "Scene", "load_scene", "parse_scene", "demo_scene_path", "SCHEMA",
+           "toml_text"]
+
+
+class _ReadOnly(Mapping):
+    """A read-only view of a mapping (the transitional ``Scene.data``); ``copy.deepcopy`` of it
+    is a plain, mutable nested dict (``types.MappingProxyType`` cannot be deep-copied)."""
+
+    __slots__ = ("_m",)
+
+    def __init__(self, m: Mapping):
+        self._m = m
+
+    def __getitem__(self, key):
+        v = self._m[key]
+        return _ReadOnly(v) if isinstance(v, Mapping) else v
+
+    def __iter__(self):
+        return iter(self._m)
+
+    def __len__(self):
+        return len(self._m)
+
+    def __repr__(self):
+        return f"ReadOnly({dict(self._m)!r})"
+
+    def __deepcopy__(self, memo):
+        return copy.deepcopy({k: (dict(v) if isinstance(v, Mapping) else v)
+                              for k, v in self._m.items()}, memo)
 
 
 @dataclass(frozen=True)
 class Scene:
-    """A validated scene: ``data[section][key]`` in the scene file's units, plus derived objects."""
+    """A validated, immutable scene: one typed section per ``[section]`` of the file.
 
-    data: dict
-    source: str = ""
+    Built by :func:`parse_scene` / :func:`load_scene` (or :meth:`replace` of another scene),
+    never from loose values. Sections hold the file's units (``scene.cut.speed_m_s`` in m/s,
+    ``scene.mesh.h_min_mm`` in mm); :attr:`derived` holds the absolute values in core units.
 
-    def __getitem__(self, section: str) -> dict:
+    Attributes
+    ----------
+    scene, workpiece, material_section, tool_section, cut, scheme, physics, mesh, remesh, explicit, implicit, output
+        The sections (:mod:`.sections`), e.g. ``scene.cut.travel_mm``. ``[material]`` and
+        ``[tool]`` are ``material_section`` and ``tool_section``: ``material()`` and ``tool()``
+        are the Johnson–Cook parameters and the tool they describe.
+    source : str
+        The TOML text the scene was read from (after :meth:`replace`: the edited scene's
+        :meth:`to_toml`). Not part of equality.
+    """
+
+    scene: SceneSection
+    workpiece: WorkpieceSection
+    material_section: MaterialSection
+    tool_section: ToolSection
+    cut: CutSection
+    scheme: SchemeSection
+    physics: PhysicsSection
+    mesh: MeshSection
+    remesh: RemeshSection
+    explicit: ExplicitSection
+    implicit: ImplicitSection
+    output: OutputSection
+    source: str = field(default="", compare=False, repr=False)
+
+    # ------------------------------------------------------------------ construction, edits
+
+    @classmethod
+    def _of(cls, data: Mapping, source: str = "") -> "Scene":
+        """The Scene of nested ``data`` that has passed every check (no validation here)."""
+        return cls(**{_FIELD[s]: SECTIONS[s](**{k: (tuple(v) if isinstance(v, list) else v)
+                                                 for k, v in data[s].items()})
+                      for s in SCHEMA}, source=source)
+
+    @classmethod
+    def from_dict(cls, data: Mapping, source: str | None = None) -> "Scene":
+        """A validated Scene from nested ``data`` (``{section: {key: value}}`` in the file's
+        units, missing keys taking their defaults), checked exactly as :func:`parse_scene`
+        checks a file. ``source`` defaults to the scene's :meth:`to_toml`."""
+        text = toml_text(data)
+        return parse_scene(text) if source is None else dataclasses.replace(parse_scene(text),
+                                                                              source=source)
+
+    def section(self, name: str):
+        """The section named as in the file (``"tool"``, ``"mesh"``, …)."""
+        if name not in SCHEMA:
+            raise SceneError(f"unknown section [{name}]; allowed: {', '.join(SCHEMA)}")
+        return getattr(self, _FIELD[name])
+
+    def replace(self, **sections: Mapping) -> "Scene":
+        """A new scene with some keys changed, validated as a whole before it is returned.
+
+        Parameters
+        ----------
+        **sections
+            ``section={key: value, ...}`` in the file's units, e.g.
+            ``scene.replace(cut={"travel_mm": 0.05}, output={"steady_window_mm": [0.025, 0.05]})``.
+            ``None`` resets a key whose default is ``None`` (a material key to its preset, the
+            steady window to its default).
+
+        Returns
+        -------
+        Scene
+            The edited scene; its ``source`` is its :meth:`to_toml`. This scene is unchanged.
+
+        Raises
+        ------
+        SceneError
+            For an unknown section or key, a bad value (naming the key and its allowed range),
+            a broken cross-key rule or a scene that would run to a null result
+            (:func:`~.meaning.check_meaning`): every check :func:`parse_scene` makes.
+        """
+        data = self.to_dict()
+        for name, edits in sections.items():
+            if name not in SCHEMA:
+                raise SceneError(f"unknown section [{name}]; allowed: {', '.join(SCHEMA)}")
+            if dataclasses.is_dataclass(edits):
+                edits = section_dict(edits)
+            if not isinstance(edits, Mapping):
+                raise SceneError(f"[{name}] edits must be a mapping of key = value, got {edits!r}")
+            for key, value in edits.items():
+                spec = SCHEMA[name].get(key)
+                if spec is None:
+                    raise SceneError(f"unknown key [{name}] {key}; allowed: {', '.join(SCHEMA[name])}")
+                if value is None and spec.default is None:
+                    data[name][key] = None
+                    continue
+                if isinstance(value, tuple):
+                    value = list(value)
+                data[name][key] = _check_value(name, key, spec, value)
+        return _validated(data, "")._with_source()
+
+    def _with_source(self) -> "Scene":
+        return dataclasses.replace(self, source=self.to_toml())
+
+    def to_dict(self) -> dict:
+        """The scene as a fresh nested plain dict ``{section: {key: value}}`` (file's units;
+        lists for list keys): for :meth:`to_toml`, study overrides, hashing."""
+        return {s: section_dict(getattr(self, _FIELD[s])) for s in SCHEMA}
+
+    @property
+    def data(self) -> Mapping:
+        """Read-only nested view ``data[section][key]`` (transitional: use the attributes)."""
+        return _ReadOnly(self.to_dict())
+
+    def __getitem__(self, section: str) -> Mapping:
+        """Read-only view of one section (transitional: use ``scene.<section>``)."""
         return self.data[section]
+
+    # ------------------------------------------------------------------ derived
+
+    @functools.cached_property
+    def derived(self) -> Derived:
+        """The absolute values derived from the keys, in core units (:class:`~.derived.Derived`)."""
+        return Derived.of(self)
 
     @property
     def name(self) -> str:
-        return self.data["scene"]["name"]
+        """``[scene] name``: the run folder's name."""
+        return self.scene.name
 
     @property
     def speed(self) -> float:
-        """Cutting speed V in mm/s."""
-        return 1000.0 * self.data["cut"]["speed_m_s"]
+        """Cutting speed V in mm/s (:attr:`Derived.speed <.derived.Derived.speed>`)."""
+        return self.derived.speed
 
     @property
     def steady_window(self) -> tuple[float, float]:
-        w = self.data["output"]["steady_window_mm"]
-        travel = self.data["cut"]["travel_mm"]
-        return (0.6 * travel, travel) if w is None else (float(w[0]), float(w[1]))
+        """Travel window (a, b) of the steady force in mm
+        (:attr:`Derived.steady_window <.derived.Derived.steady_window>`)."""
+        return self.derived.steady_window
 
     def tool(self) -> Tool:
         """The tool at t = 0: ``cut.start_gap_mm`` (the true distance between the two bodies) right
@@ -65,13 +222,14 @@ class Scene:
         gap (to round-off). For rake 0 with R < d the rake-tangent placement is already exact and
         is kept bit for bit.
         """
-        w, tl, cut = self.data["workpiece"], self.data["tool"], self.data["cut"]
-        R, rake, gap = tl["radius_mm"], tl["rake_angle_deg"], cut["start_gap_mm"]
-        length, height, d = w["length_mm"], w["height_mm"], cut["depth_mm"]
+        tl, cut = self.tool_section, self.cut
+        R, rake, gap = tl.radius_mm, tl.rake_angle_deg, cut.start_gap_mm
+        length, height, d = self.workpiece.length_mm, self.workpiece.height_mm, cut.depth_mm
+        speed = 1000.0 * cut.speed_m_s       # not self.speed: derived needs the material only
 
         def at(x_c):
-            return Tool.from_cut(height, d, x_c, rake_angle=rake, flank_angle=tl["flank_angle_deg"],
-                                 radius=R, speed=self.speed)
+            return Tool.from_cut(height, d, x_c, rake_angle=rake, flank_angle=tl.flank_angle_deg,
+                                 radius=R, speed=speed)
 
         outline = self.workpiece_outline()
         x_c = length + gap + R * math.cos(math.radians(rake))   # rake tangent point `gap` away
@@ -88,59 +246,110 @@ class Scene:
 
     def workpiece_outline(self):
         """Corners of the workpiece at t = 0, counter-clockwise from the origin, shape (4, 2) mm."""
-        L, H = self.data["workpiece"]["length_mm"], self.data["workpiece"]["height_mm"]
+        L, H = self.workpiece.length_mm, self.workpiece.height_mm
         return [(0.0, 0.0), (L, 0.0), (L, H), (0.0, H)]
 
     def material(self) -> JohnsonCook:
         """The Johnson–Cook parameters in core units (preset with the scene's overrides)."""
-        m = self.data["material"]
-        base = {"AISI_4340": AISI_4340}[m["preset"]]
+        m = self.material_section
+        base = {"AISI_4340": AISI_4340}[m.preset]
         over = {}
         direct = {"E_MPa": "E", "nu": "nu", "A_MPa": "A", "B_MPa": "B", "n": "n", "C": "C", "m": "m",
                   "eps_rate0_1_s": "eps_rate0", "T_melt_K": "T_melt", "T_room_K": "T_room",
                   "eta_p": "eta_p", "conductivity_W_mK": "conductivity"}
         for key, attr in direct.items():
-            if m.get(key) is not None:
-                over[attr] = float(m[key])
-        if m.get("density_kg_m3") is not None:
-            over["density"] = m["density_kg_m3"] * 1e-12       # kg/m³ → t/mm³
+            if getattr(m, key) is not None:
+                over[attr] = float(getattr(m, key))
+        if m.density_kg_m3 is not None:
+            over["density"] = m.density_kg_m3 * 1e-12       # kg/m³ → t/mm³
         density = over.get("density", base.density)
-        if m.get("specific_heat_J_kgK") is not None:
+        if m.specific_heat_J_kgK is not None:
             # c_p in J/(kg K) = 1e6 mm²/(s² K); ρ c_p in N/(mm² K)
-            over["rho_cp"] = density * m["specific_heat_J_kgK"] * 1e6
+            over["rho_cp"] = density * m.specific_heat_J_kgK * 1e6
         elif "density" in over:
             over["rho_cp"] = density * base.specific_heat
         mat = base.replace(**over) if over else base
-        if not self.data["physics"]["rate_dependent"]:
+        if not self.physics.rate_dependent:
             mat = mat.rate_independent()
-        if not self.data["physics"]["conduction"]:
+        if not self.physics.conduction:
             # adiabatic: the plastic heat stays where it is made (the heat step keeps its source
             # and capacity; with k = 0 its stable step is unbounded, so it is never sub-cycled)
             mat = mat.replace(conductivity=0.0)
         return mat
 
     def to_toml(self) -> str:
-        """The scene as TOML, from its current ``data`` (edits made in Python included).
+        """The scene as TOML, every key (:func:`toml_text` of :meth:`to_dict`).
 
         Written beside a run's outputs (``scene.toml``) so that ``resume`` runs exactly what ran;
-        :func:`parse_scene` of it gives back the same data.
+        :func:`parse_scene` of it gives back an equal scene.
         """
-        def value(v):
-            if isinstance(v, bool):
-                return "true" if v else "false"
-            if isinstance(v, str):
-                return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
-            if isinstance(v, list):
-                return "[" + ", ".join(value(x) for x in v) + "]"
-            return repr(v)
+        return toml_text(self.to_dict())
 
-        lines = [f"# scene written by pfem_skfem (every key; units in the names)"]
-        for section, keys in self.data.items():
-            lines.append(f"\n[{section}]")
-            for key, v in keys.items():
-                if v is not None:
-                    lines.append(f"{key} = {value(v)}")
-        return "\n".join(lines) + "\n"
+
+#: file section name → Scene field (``[tool]`` and ``[material]`` leave ``tool()``/``material()``)
+_FIELD = {s: {"tool": "tool_section", "material": "material_section"}.get(s, s) for s in SCHEMA}
+
+
+class _LiveScene(Scene):
+    """Transitional: ``Scene(data=d, source=...)`` of ``run/driver.py``, which deep-copies
+    ``scene.data`` and then sets ``data["scheme"]["name"]``. Its sections are read from ``d`` at
+    every access (so that edit is seen everywhere); nothing is validated or cached. Goes when
+    ``driver.py`` uses :meth:`Scene.replace`."""
+
+    def __init__(self, data: dict, source: str = ""):
+        object.__setattr__(self, "_live", data)
+        object.__setattr__(self, "source", source)
+
+    @property
+    def data(self) -> dict:
+        return self._live
+
+    @property
+    def derived(self) -> Derived:
+        return Derived.of(self)
+
+    def to_dict(self) -> dict:
+        return copy.deepcopy(self._live)
+
+
+def _live_section(name):
+    return property(lambda self: SECTIONS[name](**{k: (tuple(v) if isinstance(v, list) else v)
+                                                   for k, v in self._live[name].items()}))
+
+
+for _s in SCHEMA:
+    setattr(_LiveScene, _FIELD[_s], _live_section(_s))
+del _s
+
+
+def _new_scene(cls, *args, data=None, **kwargs):
+    if data is not None:
+        return object.__new__(_LiveScene)
+    return object.__new__(cls)
+
+
+Scene.__new__ = _new_scene
+
+
+def toml_text(data: Mapping) -> str:
+    """Nested ``{section: {key: value}}`` as scene TOML, keys with value ``None`` left out
+    (they take their default when read). Not validated: :func:`parse_scene` of it does that."""
+    def value(v):
+        if isinstance(v, bool):
+            return "true" if v else "false"
+        if isinstance(v, str):
+            return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+        if isinstance(v, (list, tuple)):
+            return "[" + ", ".join(value(x) for x in v) + "]"
+        return repr(v)
+
+    lines = [f"# scene written by pfem_skfem (every key; units in the names)"]
+    for section, keys in data.items():
+        lines.append(f"\n[{section}]")
+        for key, v in keys.items():
+            if v is not None:
+                lines.append(f"{key} = {value(v)}")
+    return "\n".join(lines) + "\n"
 
 
 def _check_value(section: str, key: str, spec: Key, value):
@@ -198,7 +407,15 @@ def parse_scene(text: str, scheme: str | None = None) -> Scene:
                 raise SceneError(f"missing required key [{section}] {key} ({spec.allowed()}: {spec.doc})")
             else:
                 data[section][key] = spec.default
-    # cross-key rules
+    if scheme is not None:
+        data["scheme"]["name"] = _check_value("scheme", "name", SCHEMA["scheme"]["name"], scheme)
+    return _validated(data, text)
+
+
+def _validated(data: dict, source: str) -> Scene:
+    """The Scene of ``data`` (every key present, each value checked): the cross-key rules, the
+    name, the material and the meaning checked — the part :func:`parse_scene` and
+    :meth:`Scene.replace` share."""
     d = data["cut"]["depth_mm"]
     if d >= data["workpiece"]["height_mm"]:
         raise SceneError(f"[cut] depth_mm = {d} must be smaller than [workpiece] height_mm "
@@ -215,10 +432,8 @@ def parse_scene(text: str, scheme: str | None = None) -> Scene:
                          f"= {data['mesh']['spacing_fine_mm']}")
     if data["cut"]["travel_mm"] >= data["workpiece"]["length_mm"]:
         raise SceneError("[cut] travel_mm must be smaller than [workpiece] length_mm")
-    _check_name(data)
-    if scheme is not None:
-        data["scheme"]["name"] = _check_value("scheme", "name", SCHEMA["scheme"]["name"], scheme)
-    scene = Scene(data=data, source=text)
+    _check_name(data["scene"]["name"])
+    scene = Scene._of(data, source)
     try:
         scene.material()
     except ValueError as err:
@@ -232,9 +447,8 @@ def parse_scene(text: str, scheme: str | None = None) -> Scene:
 _SAFE_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]{0,63}")
 
 
-def _check_name(data: dict) -> None:
+def _check_name(name: str) -> None:
     """The scene name becomes a folder under ``runs/``: no separators, no leading dot."""
-    name = data["scene"]["name"]
     if not _SAFE_NAME.fullmatch(name):
         raise SceneError(f"[scene] name = {name!r} is not allowed: must be 1-64 letters, digits, "
                          f"'_', '-' or '.', starting with a letter or digit (it names the run folder)")

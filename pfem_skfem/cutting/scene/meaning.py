@@ -4,11 +4,13 @@ null result, and the warnings of scenes that run but deserve a loud note.
 :func:`check_meaning` (called by :func:`~pfem_skfem.cutting.scene.loader.parse_scene`) refuses cadences
 and windows beyond the travel, a material without strength at the start temperature, a tool that
 never reaches the workpiece, and a formulation the scheme does not have; :func:`scene_warnings`
-lists what runs but deserves a note. It takes a :class:`~pfem_skfem.cutting.scene.loader.Scene` and never
+lists what runs but deserves a note. It takes a :class:`~pfem_skfem.cutting.scene.loader.Scene` (read by attribute) and never
 imports that module (which calls it). Units: mm, K, MPa.
 """
 
 from __future__ import annotations
+
+from collections.abc import Mapping
 
 from ...material import JohnsonCook
 from .errors import SceneError
@@ -19,49 +21,55 @@ __all__ = ["check_meaning", "check_formulation", "scene_warnings"]
 def check_meaning(scene: "Scene") -> None:
     """Raise :class:`SceneError` (naming the key and what is allowed) for a scene that would run
     to an empty or null result."""
-    data = scene.data
-    check_formulation(data, data["scheme"]["name"])
-    _check_cadences(data)
-    _check_strength(data, scene.material())
+    check_formulation(scene, scene.scheme.name)
+    _check_cadences(scene)
+    _check_strength(scene, scene.material())
     _check_reach(scene)
 
 
-def check_formulation(data: dict, scheme: str) -> None:
+def check_formulation(scene: "Scene", scheme: str) -> None:
     """Refuse what the scheme does not have: the averaged nodal pressure is explicit only (its
     pressure is a nodal average, not an unknown of the implicit Newton system), and so is mass
     scaling (the implicit step is not limited by the mass: scaling it would only change the
-    answer, so it is refused rather than ignored)."""
-    if data["scheme"]["formulation"] == "nodal_pressure" and scheme == "implicit":
+    answer, so it is refused rather than ignored).
+
+    ``scene`` is a :class:`~pfem_skfem.cutting.scene.loader.Scene`; a nested mapping
+    ``{section: {key: value}}`` is still accepted for ``run/driver.py`` (transitional)."""
+    if isinstance(scene, Mapping):
+        formulation, f = scene["scheme"]["formulation"], scene["explicit"]["mass_scaling"]
+    else:
+        formulation, f = scene.scheme.formulation, scene.explicit.mass_scaling
+    if formulation == "nodal_pressure" and scheme == "implicit":
         raise SceneError("[scheme] formulation = 'nodal_pressure' runs with the explicit scheme only "
                          "(name = 'explicit'); the implicit scheme takes 'mixed' or 'irreducible'")
-    f = data["explicit"]["mass_scaling"]
     if f != 1.0 and scheme == "implicit":
         raise SceneError(f"[explicit] mass_scaling = {f!r} applies to the explicit scheme only: the "
                          f"implicit scheme must run with mass_scaling = 1 (its step is not limited "
                          f"by the mass)")
 
 
-def _check_cadences(data: dict) -> None:
+def _check_cadences(scene: "Scene") -> None:
     """Refuse cadences and windows that leave a run without results: each must fit the travel."""
-    travel = data["cut"]["travel_mm"]
-    out = data["output"]
-    for section, key in (("output", "force_every_mm"), ("remesh", "every_mm")):
-        if data[section][key] > travel:
-            raise SceneError(f"[{section}] {key} = {data[section][key]!r} is longer than the travel "
+    travel = scene.cut.travel_mm
+    out = scene.output
+    for section, key, value in (("output", "force_every_mm", out.force_every_mm),
+                                ("remesh", "every_mm", scene.remesh.every_mm)):
+        if value > travel:
+            raise SceneError(f"[{section}] {key} = {value!r} is longer than the travel "
                              f"[cut] travel_mm = {travel!r}: must be <= travel_mm")
-    w = out["steady_window_mm"]
+    w = None if out.steady_window_mm is None else list(out.steady_window_mm)
     if w is not None:
         if w[0] < 0.0 or w[1] > travel * (1 + 1e-12):
             raise SceneError(f"[output] steady_window_mm = {w!r} must lie within [0, travel_mm] = "
                              f"[0, {travel!r}]")
-        if w[1] - w[0] < out["force_every_mm"]:
+        if w[1] - w[0] < out.force_every_mm:
             raise SceneError(f"[output] steady_window_mm = {w!r} is narrower than [output] "
-                             f"force_every_mm = {out['force_every_mm']!r}: it would hold no force sample")
+                             f"force_every_mm = {out.force_every_mm!r}: it would hold no force sample")
 
 
-def _check_strength(data: dict, material: JohnsonCook) -> None:
+def _check_strength(scene: "Scene", material: JohnsonCook) -> None:
     """Refuse a material without strength at the start temperature (a cut with zero force)."""
-    T0 = data["workpiece"]["temperature_K"]
+    T0 = scene.workpiece.temperature_K
     if material.A == 0.0 and material.B == 0.0:
         raise SceneError("[material] A_MPa = B_MPa = 0: the material has no strength; "
                          "A_MPa + B_MPa must be > 0")
@@ -78,30 +86,30 @@ def _check_strength(data: dict, material: JohnsonCook) -> None:
 
 def _check_reach(scene: "Scene") -> None:
     """Refuse a tool that does not cut into the workpiece by the end of the travel."""
-    travel = scene.data["cut"]["travel_mm"]
+    travel = scene.cut.travel_mm
     end = scene.tool().moved(-travel)
     # touching to round-off is not cutting: the end position must overlap by more than 1e-9 mm
     if end.distance_to_polygon(scene.workpiece_outline()) > -1e-9:
         raise SceneError(f"[cut] travel_mm = {travel!r} ends before the tool touches the workpiece "
-                         f"([cut] start_gap_mm = {scene.data['cut']['start_gap_mm']!r}): "
+                         f"([cut] start_gap_mm = {scene.cut.start_gap_mm!r}): "
                          f"must be longer than the start gap")
 
 
 def scene_warnings(scene: "Scene") -> list[str]:
     """What runs but may not be what the user meant, one sentence each."""
-    tl, cut = scene.data["tool"], scene.data["cut"]
+    tl, cut = scene.tool_section, scene.cut
     out = []
-    if tl["radius_mm"] >= cut["depth_mm"]:
-        out.append(f"[tool] radius_mm = {tl['radius_mm']!r} >= [cut] depth_mm = {cut['depth_mm']!r}: "
+    if tl.radius_mm >= cut.depth_mm:
+        out.append(f"[tool] radius_mm = {tl.radius_mm!r} >= [cut] depth_mm = {cut.depth_mm!r}: "
                    f"only the tip arc meets the workpiece, the rake face never touches the chip "
                    f"(a ploughing, not a cutting, case)")
-    ex = scene.data["explicit"]
-    if ex["mass_scaling"] > 1.0 and scene.data["scheme"]["name"] == "explicit":
-        out.append(f"[explicit] mass_scaling = {ex['mass_scaling']:g}: the chip carries "
-                   f"{ex['mass_scaling']:g} times its physical inertia (the paper did not scale the "
+    ex = scene.explicit
+    if ex.mass_scaling > 1.0 and scene.scheme.name == "explicit":
+        out.append(f"[explicit] mass_scaling = {ex.mass_scaling:g}: the chip carries "
+                   f"{ex.mass_scaling:g} times its physical inertia (the paper did not scale the "
                    f"mass: it can change the results); the run stops when the chip's kinetic energy "
                    f"exceeds [explicit] mass_scaling_kinetic_limit = "
-                   f"{ex['mass_scaling_kinetic_limit']:g} of the internal energy "
+                   f"{ex.mass_scaling_kinetic_limit:g} of the internal energy "
                    f"(validation/results/mass_scaling.md)")
     return out
 

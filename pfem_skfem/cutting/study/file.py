@@ -23,14 +23,13 @@ is refused before any case runs.
 
 from __future__ import annotations
 
-import copy
 import itertools
 import re
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ..scene import Scene, SceneError, load_scene, parse_scene
+from ..scene import SCHEMA, Scene, SceneError, load_scene
 
 __all__ = ["Case", "Study", "StudyError", "load_study"]
 
@@ -80,12 +79,17 @@ class Study:
         raise KeyError(name)
 
 
-def _override(scene: Scene, key: str, value, where: str) -> None:
-    section, _, name = key.partition(".")
-    if not name or section not in scene.data or not isinstance(scene.data[section], dict):
-        raise StudyError(f"{where}: {key!r} must be 'section.key' of a scene section "
-                         f"({', '.join(sorted(scene.data))})")
-    scene.data[section][name] = value
+def _edits(overrides: dict, where: str) -> dict:
+    """``{"section.key": value}`` as :meth:`~pfem_skfem.cutting.scene.loader.Scene.replace`
+    arguments ``{section: {key: value}}``."""
+    edits: dict = {}
+    for key, value in overrides.items():
+        section, _, name = key.partition(".")
+        if not name or section not in SCHEMA:
+            raise StudyError(f"{where}: {key!r} must be 'section.key' of a scene section "
+                             f"({', '.join(sorted(SCHEMA))})")
+        edits.setdefault(section, {})[name] = value
+    return edits
 
 
 def _group_cases(group: dict, index: int, base_dir: Path) -> list[Case]:
@@ -117,15 +121,13 @@ def _group_cases(group: dict, index: int, base_dir: Path) -> list[Case]:
             raise StudyError(f"{where}: scene {path!r}: {err}") from err
         for scheme in schemes:
             for values in itertools.product(*(grid[k] for k in keys)):
-                scene = Scene(data=copy.deepcopy(base.data), source=base.source)
                 overrides = dict(fixed)
                 overrides.update(zip(keys, values))
-                for key, value in overrides.items():
-                    _override(scene, key, value, where)
-                scene.data["scheme"]["name"] = scheme
+                edits = _edits(overrides, where)
+                edits.setdefault("scheme", {})["name"] = scheme
                 try:
-                    # validate the case's scene exactly as a run would read it
-                    scene = parse_scene(scene.to_toml())
+                    # validated as a whole, exactly as parse_scene validates a file
+                    scene = base.replace(**edits)
                 except SceneError as err:
                     raise StudyError(f"{where}: case {base.name} {scheme} {dict(zip(keys, values))}: "
                                      f"{err}") from err
