@@ -40,11 +40,9 @@ def generate(out: Path = DEFAULT_DIR, particles: int = 5400, travel: float = 1.0
     mm; write ``out/checkpoint.npz`` and return its path."""
     from pfem_skfem import CuttingRun, load_scene
 
-    scene = load_scene(SCENE)
-    scene.data["cut"]["travel_mm"] = travel
-    scene.data["output"]["plots"] = False
-    scene.data["output"]["frame_every_mm"] = 10.0
-    scene.data["output"]["checkpoint_every_mm"] = 10.0  # only the final one below
+    scene = load_scene(SCENE).replace(cut={"travel_mm": travel},
+                                      output={"plots": False, "frame_every_mm": 10.0,
+                                              "checkpoint_every_mm": 10.0})  # only the final one below
     work = out.with_name(out.name + ".partial")
     shutil.rmtree(work, ignore_errors=True)
     run = CuttingRun(scene, work, scheme=scheme, progress=False)

@@ -2,25 +2,23 @@
 message (issue 12). Each case runs ``pfem_skfem.cutting.cli.commands.main`` in-process and is refused before
 any step is taken, so the table runs in seconds."""
 
-import copy
-
 import numpy as np
 import pytest
 
 from pfem_skfem.cutting import demo_scene_path, load_scene
 from pfem_skfem.cutting.cli import commands as cli
-from pfem_skfem.cutting.scene.loader import Scene
+from pfem_skfem.cutting.scene import toml_text
 
 DEMO = load_scene(demo_scene_path())
 
 
 def scene_file(tmp_path, name="s.toml", **changes):
     """The demo scene with ``changes`` = {section: {key: value}} written unvalidated to a file."""
-    data = copy.deepcopy(DEMO.data)
+    data = DEMO.to_dict()
     for section, keys in changes.items():
         data[section].update(keys)
     path = tmp_path / name
-    path.write_text(Scene(data=data).to_toml())
+    path.write_text(toml_text(data))
     return str(path)
 
 

@@ -121,12 +121,9 @@ def test_reduced_cut_tool_work_is_dissipated_plastically(reduced):
 
 
 def _tiny_scene(travel=0.012, scheme="implicit"):
-    scene = load_scene(demo_scene_path())
-    scene.data["cut"]["travel_mm"] = travel
-    scene.data["scheme"]["name"] = scheme
-    scene.data["output"].update({"plots": False, "checkpoint_every_mm": 0.004,
-                                 "steady_window_mm": None})
-    return scene
+    return load_scene(demo_scene_path()).replace(
+        cut={"travel_mm": travel}, scheme={"name": scheme},
+        output={"plots": False, "checkpoint_every_mm": 0.004, "steady_window_mm": None})
 
 
 @pytest.mark.parametrize("scheme", ["implicit", "explicit"])
@@ -156,7 +153,7 @@ class _TooLargeStep(CuttingRun):
 
     def _build_mesh_objects(self):
         super()._build_mesh_objects()
-        self.dt = 1.5 * self.stable.global_ / self.scene.data["explicit"]["cfl"]
+        self.dt = 1.5 * self.stable.global_ / self.scene.explicit.cfl
         self.integrator.dt = self.dt
 
 
@@ -230,12 +227,11 @@ def test_frictionless_perfectly_plastic_cut_approaches_the_slip_line_force(tmp_p
 
 def _coarse_cut(travel, name, **sections):
     """The demo scene coarsened to a few hundred particles, the tool touching from the start."""
-    scene = _tiny_scene(travel=travel, scheme=name)
-    scene.data["mesh"].update({"spacing_fine_mm": 0.05, "spacing_coarse_mm": 0.2, "h_min_mm": 0.012})
-    scene.data["cut"]["start_gap_mm"] = 0.0
+    edits = {"mesh": {"spacing_fine_mm": 0.05, "spacing_coarse_mm": 0.2, "h_min_mm": 0.012},
+             "cut": {"start_gap_mm": 0.0}}
     for section, values in sections.items():
-        scene.data[section].update(values)
-    return scene
+        edits[section] = {**edits.get(section, {}), **values}
+    return _tiny_scene(travel=travel, scheme=name).replace(**edits)
 
 
 @pytest.mark.parametrize("scheme", ["explicit", "implicit"])

@@ -523,8 +523,7 @@ def test_adiabatic_heat_keeps_the_plastic_heat_where_it_is_made(scheme):
     from pfem_skfem.cutting import load_scene
     from pfem_skfem.cutting.scene.loader import demo_scene_path
 
-    scene = load_scene(demo_scene_path())
-    scene.data["physics"]["conduction"] = False
+    scene = load_scene(demo_scene_path()).replace(physics={"conduction": False})
     mat = scene.material()
     assert mat.conductivity == 0.0 and mat.rho_cp == AISI_4340.rho_cp
     points, tri = meshes.rectangle(1.0, 0.5, 6, 3, diagonal="crossed")

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from pfem_skfem.cutting import CuttingRun, RunFailure, SceneError, demo_scene_path, load_scene, parse_scene
-from pfem_skfem.cutting.scene.loader.meaning import scene_warnings
+from pfem_skfem.cutting.scene.meaning import scene_warnings
 from pfem_skfem.fem import Dirichlet, Problem, State
 from pfem_skfem.integrators import ExplicitIntegrator, stable_time_step
 from pfem_skfem.material import AISI_4340
@@ -124,15 +124,12 @@ def test_the_implicit_scheme_refuses_mass_scaling(tmp_path):
     with pytest.raises(SceneError, match=r"\[explicit\] mass_scaling"):
         CuttingRun(scene, tmp_path / "imp", scheme="implicit", progress=False)
     assert not (tmp_path / "imp").exists()
-    assert parse_scene(_scene(scheme="implicit"))["explicit"]["mass_scaling"] == 1.0
+    assert parse_scene(_scene(scheme="implicit")).explicit.mass_scaling == 1.0
 
 
 def _cut(travel, **explicit):
-    scene = load_scene(demo_scene_path(), "explicit")
-    scene.data["cut"]["travel_mm"] = travel
-    scene.data["output"].update({"plots": False, "steady_window_mm": None})
-    scene.data["explicit"].update(explicit)
-    return scene
+    return load_scene(demo_scene_path(), "explicit").replace(
+        cut={"travel_mm": travel}, output={"plots": False, "steady_window_mm": None}, explicit=explicit)
 
 
 def test_the_guard_stops_a_scaled_run_by_name_with_its_last_state_on_disk(tmp_path):

@@ -156,7 +156,7 @@ def test_a_scene_is_judged_for_the_scheme_it_runs_with(tmp_path, capsys):
     with pytest.raises(SceneError, match="explicit scheme only"):
         load_scene(f)
     scene = load_scene(f, "explicit")
-    assert scene["scheme"]["name"] == "explicit" and scene["scheme"]["formulation"] == "nodal_pressure"
+    assert scene.scheme.name == "explicit" and scene.scheme.formulation == "nodal_pressure"
     assert main(["check", str(f), "--scheme", "explicit"]) == 0
     assert "valid scene" in capsys.readouterr().out
     assert main(["check", str(f)]) == 2

@@ -17,25 +17,24 @@ from pfem_skfem.cutting.scene.loader import demo_scene_path
 
 def test_the_run_model_from_a_calibration():
     scene = load_scene(demo_scene_path())
-    sc = scene.data
     mat = scene.material()
-    h, d, T, V = sc["mesh"]["h_min_mm"], sc["cut"]["depth_mm"], sc["cut"]["travel_mm"], scene.speed
+    h, d, T, V = scene.mesh.h_min_mm, scene.cut.depth_mm, scene.cut.travel_mm, scene.speed
     grow = A_GROWTH * d / h ** 2
     cal = Calibration("explicit", 300, 400, 1e-3, 1.0, 0.5)
     p = predict(scene, cal)
-    dt = K_DT * sc["explicit"]["cfl"] * h / math.sqrt(mat.E / mat.density)
+    dt = K_DT * scene.explicit.cfl * h / math.sqrt(mat.E / mat.density)
     assert p.dt_s == pytest.approx(dt, rel=1e-12)
     assert p.steps == math.ceil(T / (V * dt))
     assert p.particles_mean == pytest.approx(400 + grow * (B_GROWTH + T / 2))
     assert p.cpu_s == pytest.approx(p.steps * 1e-3 * p.particles_mean / 400)   # no remesh cost given
     # a remesh costs per remesh (travel / every_mm of them), scaled with N as a step
     with_remesh = predict(scene, Calibration("explicit", 300, 400, 1e-3, 1.0, 0.5, 0.02, 2))
-    remeshes = math.ceil(T / sc["remesh"]["every_mm"] * (1 - 1e-12))
+    remeshes = math.ceil(T / scene.remesh.every_mm * (1 - 1e-12))
     assert with_remesh.remeshes == remeshes
     assert with_remesh.cpu_s == pytest.approx(p.cpu_s + remeshes * 0.02 * p.particles_mean / 400)
     # the calibration's own step caps the refined one; mass scaling f lengthens it by sqrt(f)
     assert predict(scene, Calibration("explicit", 300, 400, 1e-3, 0.5 * dt, 0.5)).dt_s == 0.5 * dt
-    sc["explicit"]["mass_scaling"] = 100.0
+    scene = scene.replace(scheme={"name": "explicit"}, explicit={"mass_scaling": 100.0})
     assert predict(scene, cal).dt_s == pytest.approx(10 * dt, rel=1e-12)
     # the wall time is the CPU time at the calibration's wall/CPU; a nominal calibration's is 1
     base = predict(scene, cal)
@@ -43,7 +42,7 @@ def test_the_run_model_from_a_calibration():
     loaded = predict(scene, Calibration("explicit", 300, 400, 1e-3, 1.0, 0.5, wall_per_cpu=1.6))
     assert loaded.cpu_s == base.cpu_s and loaded.wall_s == pytest.approx(1.6 * base.cpu_s, rel=1e-15)
     imp = predict(scene, Calibration("implicit", 8, 400, 0.05, 1.0, 0.5))
-    assert imp.steps == math.ceil(sc["implicit"]["steps_per_mm"] * T)
+    assert imp.steps == math.ceil(scene.implicit.steps_per_mm * T)
     assert imp.cpu_s == pytest.approx(imp.steps * 0.05 * (imp.particles_mean / 400) ** P_IMPLICIT)
 
 

@@ -38,15 +38,13 @@ MID_INTERVAL = {"explicit": 333, "implicit": 23}
 
 def coarse_scene(scheme, travel=TRAVEL, **sections):
     """The demo scene coarsened to ~300 particles, the tool touching from the start."""
-    scene = load_scene(demo_scene_path())
-    scene.data["scheme"]["name"] = scheme
-    scene.data["cut"].update({"travel_mm": travel, "start_gap_mm": 0.0})
-    scene.data["mesh"].update({"spacing_fine_mm": 0.05, "spacing_coarse_mm": 0.2, "h_min_mm": 0.012})
-    scene.data["output"].update({"plots": False, "checkpoint_every_mm": 0.004, "frame_every_mm": 0.005,
-                                 "steady_window_mm": None})
+    edits = {"scheme": {"name": scheme}, "cut": {"travel_mm": travel, "start_gap_mm": 0.0},
+             "mesh": {"spacing_fine_mm": 0.05, "spacing_coarse_mm": 0.2, "h_min_mm": 0.012},
+             "output": {"plots": False, "checkpoint_every_mm": 0.004, "frame_every_mm": 0.005,
+                        "steady_window_mm": None}}
     for section, values in sections.items():
-        scene.data[section].update(values)
-    return scene
+        edits[section] = {**edits.get(section, {}), **values}
+    return load_scene(demo_scene_path()).replace(**edits)
 
 
 @pytest.fixture(scope="module")

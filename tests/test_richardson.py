@@ -488,12 +488,12 @@ def test_mesh_convergence_studies_refine_spacing_and_h_min_together_around_the_p
     for stem, (speed, travel, window, schemes, thermal) in expect.items():
         study = load_study(here / f"{stem}.toml")
         assert {c.scheme for c in study.cases} == set(schemes)
-        assert all(c.scene["physics"]["thermal"] is thermal for c in study.cases)
+        assert all(c.scene.physics.thermal is thermal for c in study.cases)
         for scheme in schemes:
             cases = [c for c in study.cases if c.scheme == scheme]
             assert len(cases) >= 3, (stem, scheme)
-            mesh = sorted((c.scene["mesh"]["h_min_mm"], c.scene["mesh"]["spacing_fine_mm"],
-                           c.scene["mesh"]["spacing_coarse_mm"]) for c in cases)
+            mesh = sorted((c.scene.mesh.h_min_mm, c.scene.mesh.spacing_fine_mm,
+                           c.scene.mesh.spacing_coarse_mm) for c in cases)
             hm, sf, sc = (np.array(x) for x in zip(*mesh))
             ratio = hm[1:] / hm[:-1]
             assert np.allclose(ratio, SQRT2, rtol=1e-8) or np.allclose(ratio, 2.0, rtol=1e-8)
@@ -502,9 +502,9 @@ def test_mesh_convergence_studies_refine_spacing_and_h_min_together_around_the_p
             assert any(abs(h - 0.004) < 1e-12 and abs(s - 0.025) < 1e-12 for h, s in zip(hm, sf))
             assert hm.min() < 0.004 < hm.max()                    # the paper's mesh inside
             for c in cases:
-                assert c.scene["cut"]["speed_m_s"] == speed and c.scene["cut"]["travel_mm"] == travel
-                assert list(c.scene["output"]["steady_window_mm"]) == window
-                assert c.scene["implicit"]["steps_per_mm"] == 2500
+                assert c.scene.cut.speed_m_s == speed and c.scene.cut.travel_mm == travel
+                assert list(c.scene.output.steady_window_mm) == window
+                assert c.scene.implicit.steps_per_mm == 2500
 
 
 def test_a_mesh_study_of_another_model_is_its_own_section_and_never_the_papers_error_bar(tmp_path):

@@ -58,8 +58,7 @@ def test_the_reduced_cut_of_0_03_mm_finishes(tmp_path):
         "reduced_cut", Path(__file__).resolve().parents[1] / "validation" / "reduced_cut.py")
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
-    scene = mod.reduced_scene(0.03)
-    scene.data["output"]["plots"] = False
+    scene = mod.reduced_scene(0.03).replace(output={"plots": False})
     summary = run_scene(scene, tmp_path / "cut", scheme="explicit", progress=False)
     assert summary["status"] == "completed" and summary["steps"] == 2886
     assert summary["travel_mm"] == pytest.approx(0.03, rel=1e-9)

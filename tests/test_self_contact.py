@@ -161,10 +161,9 @@ def test_a_run_stopped_by_self_contact_says_so_and_does_not_resume_into_the_same
     def always(s, segments, h_min, travel):
         check_self_contact(s, segments, 1e3, travel)   # every facing pair counts
 
-    scene = load_scene(demo_scene_path())
-    scene.data["cut"]["travel_mm"] = 0.01
-    scene.data["output"].update({"plots": False, "steady_window_mm": None, "frame_every_mm": 0.005,
-                                 "checkpoint_every_mm": 0.005})
+    scene = load_scene(demo_scene_path()).replace(
+        cut={"travel_mm": 0.01}, output={"plots": False, "steady_window_mm": None, "frame_every_mm": 0.005,
+                                         "checkpoint_every_mm": 0.005})
     monkeypatch.setattr(run_module, "check_self_contact", always)
     with pytest.raises(RunFailure, match="self-contact at"):
         CuttingRun(scene, tmp_path / "run", scheme="explicit", progress=False).run()

@@ -26,11 +26,9 @@ TRAVEL = 0.012
 
 def _scene_file(tmp_path):
     """The demo scene cut short, written where the study file can name it."""
-    scene = load_scene(demo_scene_path())
-    scene.data["cut"]["travel_mm"] = TRAVEL
-    scene.data["scene"]["name"] = "tiny"
-    scene.data["output"].update({"plots": False, "checkpoint_every_mm": 0.004, "steady_window_mm": None,
-                                 "frame_every_mm": 0.006})
+    scene = load_scene(demo_scene_path()).replace(
+        cut={"travel_mm": TRAVEL}, scene={"name": "tiny"},
+        output={"plots": False, "checkpoint_every_mm": 0.004, "steady_window_mm": None, "frame_every_mm": 0.006})
     path = tmp_path / "scenes" / "tiny.toml"
     path.parent.mkdir()
     path.write_text(scene.to_toml())
@@ -149,8 +147,8 @@ def test_the_shipped_paper_studies_hold_the_papers_34_runs_and_table3_and_lockin
     n = {p.stem: len(load_study(p).cases) for p in here.glob("paper_*.toml")}
     assert n == {"paper_table4": 18, "paper_table5": 16, "paper_table3": 4, "paper_locking": 4}
     t5 = load_study(here / "paper_table5.toml")
-    assert {c.scene["cut"]["travel_mm"] for c in t5.cases} == {0.5}
-    assert {c.scene["implicit"]["steps_per_mm"] * 0.5 for c in t5.cases if c.scheme == "implicit"} == {1250}
+    assert {c.scene.cut.travel_mm for c in t5.cases} == {0.5}
+    assert {c.scene.implicit.steps_per_mm * 0.5 for c in t5.cases if c.scheme == "implicit"} == {1250}
 
 
 def test_only_selects_cases_by_name_and_refuses_a_pattern_that_matches_none(tmp_path, capsys):

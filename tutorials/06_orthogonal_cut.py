@@ -35,7 +35,6 @@
 # `key_numbers`, which `tests/test_tutorials.py` checks.
 
 # %%
-import copy
 import json
 import os
 import sys
@@ -52,7 +51,7 @@ import meshio
 import numpy as np
 
 from pfem_skfem import io as output
-from pfem_skfem.cutting import SCHEMA, Scene, SceneError, demo_scene_path, load_scene, parse_scene
+from pfem_skfem.cutting import SCHEMA, Scene, SceneError, demo_scene_path, load_scene
 from pfem_skfem.cutting import CuttingRun, RunFailure
 
 OUT = Path(os.environ.get("PFEM_TUTORIAL_OUT", "tutorial06_out"))
@@ -88,68 +87,33 @@ SECTIONS = {
     "implicit": "steps per mm, Newton tolerance, iterations and step cuts",
     "output": "frame, force and checkpoint cadences, force filter, steady window, plots",
 }
-for section, keys in scene.data.items():
+for section, keys in scene.to_dict().items():
     print(f"\n[{section}]  -- {SECTIONS[section]}")
     for key, value in keys.items():
         if value is not None:            # None: not set, the preset's value is used
             print(f"  {key:24s} = {value!r:12}  # {SCHEMA[section][key].doc}")
 
 # %% [markdown]
-# A `Scene` is data: `scene.data[section][key]` is a plain dict in the file's units (m/s, mm, K;
-# the conversion to the core's units happens in `Scene.speed`, `Scene.material()`), and can be
-# edited in place:
+# A `Scene` is typed and immutable: one frozen dataclass per section, read by attribute in the
+# file's units (`scene.cut.travel_mm` in mm, `scene.cut.speed_m_s` in m/s; the conversion to the
+# core's units happens in `scene.derived`, `Scene.speed`, `Scene.material()`). `[tool]` and
+# `[material]` are `scene.tool_section` and `scene.material_section`: `scene.tool()` and
+# `scene.material()` are the tool and the Johnson-Cook parameters they describe.
 #
-# ```python
-# scene.data["cut"]["travel_mm"] = 0.01
-# ```
-#
-# One thing to know about editing in place: it is **not validated** (the checks ran on load), so a
-# bad value only shows when the run trips over it. The `scene.toml` a run writes beside its
-# results is `Scene.to_toml()` of the data as edited, so a `resume_run` of that folder continues
-# with what ran. The helper below does the same edit and then writes the dict back out as TOML and
-# parses it again: the edit is validated before anything runs.
+# An edit is `scene.replace(section={key: value})`: it returns a new scene, validated as a whole
+# exactly as a file is on load (values, cross-key rules, what the scene means), so a bad edit
+# raises a `SceneError` before anything runs. The `scene.toml` a run writes beside its results is
+# `Scene.to_toml()`, so a `resume_run` of that folder continues with what ran.
 
 
 # %%
-def _toml_value(value) -> str:
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, str):
-        return json.dumps(value)          # a JSON string is a valid TOML basic string
-    if isinstance(value, (list, tuple)):
-        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
-    return repr(value)                    # int, or float (repr round-trips exactly)
-
-
-def scene_text(data: dict) -> str:
-    """The TOML text of a scene dict (keys that are None are left out: they take the default)."""
-    lines = []
-    for section, keys in data.items():
-        lines.append(f"[{section}]")
-        lines += [f"{key} = {_toml_value(v)}" for key, v in keys.items() if v is not None]
-        lines.append("")
-    return "\n".join(lines)
-
-
-def scene_with(base: Scene, **changes: dict) -> Scene:
-    """A validated copy of ``base`` with ``changes`` = {section: {key: value}} applied."""
-    data = copy.deepcopy(base.data)
-    for section, keys in changes.items():
-        data.setdefault(section, {}).update(keys)
-    return parse_scene(scene_text(data))
-
-
-# In place (unvalidated) ...
-scene.data["cut"]["travel_mm"] = TRAVEL
-# ... or validated: the same change, plus the outputs this tutorial wants.
-scene = scene_with(
-    scene,
+scene = scene.replace(
     cut={"travel_mm": TRAVEL},
     output={"steady_window_mm": [0.6 * TRAVEL, TRAVEL],   # the demo's [0.05, 0.1] fits its 0.1 mm only
             "frame_every_mm": TRAVEL / 4,                 # 5 VTK frames
             "plots": False},                              # we draw the plots ourselves below
 )
-print(f"travel {scene['cut']['travel_mm']} mm, steady window {scene.steady_window} mm, "
+print(f"travel {scene.cut.travel_mm} mm, steady window {scene.steady_window} mm, "
       f"V = {scene.speed:g} mm/s")
 
 # %% [markdown]
@@ -162,7 +126,7 @@ for changes in ({"cut": {"travel_mm": -0.1}},
                 {"mesh": {"h_min_mm": 0.05}},
                 {"scheme": {"name": "rk4"}}):
     try:
-        scene_with(scene, **changes)
+        scene.replace(**changes)
     except SceneError as err:
         print(f"{json.dumps(changes):38s} -> SceneError: {err}")
     else:
@@ -193,7 +157,7 @@ def run_cut(scene: Scene, out_dir: Path, *, must_succeed: bool):
     except RunFailure as err:
         if must_succeed:
             raise
-        print(f"  {scene['scheme']['name']} run FAILED after {time.perf_counter() - tic:.1f} s: {err}")
+        print(f"  {scene.scheme.name} run FAILED after {time.perf_counter() - tic:.1f} s: {err}")
         print(f"  last good state: {out_dir / 'failure.vtu'} and {out_dir / 'checkpoint.npz'} "
               f"(cause in {out_dir / 'FAILED.txt'})")
         return run, None
@@ -203,7 +167,7 @@ def run_cut(scene: Scene, out_dir: Path, *, must_succeed: bool):
 
 runs = {}
 for scheme in SCHEMES:
-    sc = scene_with(scene, scheme={"name": scheme})
+    sc = scene.replace(scheme={"name": scheme})
     run, summary = run_cut(sc, OUT / scheme, must_succeed=QUICK)
     if summary is None:
         continue
@@ -222,7 +186,7 @@ if not runs:
 # cuts. The first step that touches the tool cannot converge, and the run stops at once.
 
 # %%
-bad = scene_with(scene, scheme={"name": "implicit"},
+bad = scene.replace(scheme={"name": "implicit"},
                  implicit={"max_iterations": 1, "max_cuts": 0})
 fail_dir = OUT / "failure_demo"
 _, fail_summary = run_cut(bad, fail_dir, must_succeed=False)
@@ -288,12 +252,12 @@ for scheme, (run, summary) in runs.items():
     fc, ff = steady(summary)
     print(f"{scheme:9s} {fc:8.1f} {PAPER[scheme][0]:7.1f} {ff:8.1f} {PAPER[scheme][1]:7.1f} "
           f"{summary['wall_s']:9.1f}")
-print(f"Caveat: {TRAVEL} mm of travel on the demo mesh (spacing {scene['mesh']['spacing_fine_mm']} mm, "
-      f"h_min {scene['mesh']['h_min_mm']} mm) is far from the paper's steady state (1 mm of travel, "
+print(f"Caveat: {TRAVEL} mm of travel on the demo mesh (spacing {scene.mesh.spacing_fine_mm} mm, "
+      f"h_min {scene.mesh.h_min_mm} mm) is far from the paper's steady state (1 mm of travel, "
       "h_min 0.004 mm, ~5700 particles): the chip is still forming, the feed force is still building "
       "up (it comes from the tip and flank riding on the new surface), a coarse mesh is stiff (forces "
       "come out high), and the filtered curve lags by about one filter wavelength "
-      f"({scene['output']['filter_wavelength_mm']} mm). Expect the right order of magnitude, not the "
+      f"({scene.output.filter_wavelength_mm} mm). Expect the right order of magnitude, not the "
       "paper's numbers.")
 
 # %% [markdown]
@@ -327,7 +291,7 @@ def plot_chip(out):
 
 chip = summary["chip"]
 print(f"chip: {chip['particles_lifted']} particles lifted above the surface, highest point "
-      f"{chip['max_height_mm']:.3f} mm (surface at {scene['workpiece']['height_mm']} mm), thickness "
+      f"{chip['max_height_mm']:.3f} mm (surface at {scene.workpiece.height_mm} mm), thickness "
       + ("not yet measurable" if chip["thickness_mm"] is None else f"{chip['thickness_mm']:.3f} mm"))
 print(f"{'maximum':22s} {'this run':>10s} {'paper (10 m/s, 1 mm)':>21s}")
 for label, key, paper in (("von Mises (MPa)", "max_von_mises_MPa", 1344.0),
@@ -389,7 +353,7 @@ print(f"implicit, {study_travel} mm of travel:")
 print(f"{'steps/mm':>9s} {'steps':>6s} {'Newton/step':>11s} {'wall (s)':>9s} {'F_c N/mm':>8s} {'F_f N/mm':>8s}")
 study = {}
 for n in study_steps:
-    sc = scene_with(scene, scheme={"name": "implicit"}, implicit={"steps_per_mm": float(n)},
+    sc = scene.replace(scheme={"name": "implicit"}, implicit={"steps_per_mm": float(n)},
                     cut={"travel_mm": study_travel},
                     output={"steady_window_mm": [0.5 * study_travel, study_travel],
                             "frame_every_mm": study_travel})
@@ -413,7 +377,7 @@ key_numbers = {
     "steady": {sch: steady(sm) for sch, (_, sm) in runs.items()},   # (F_c, F_f), N
     "steps": {sch: sm["steps"] for sch, (_, sm) in runs.items()},
     "remeshes": {sch: sm["remeshes"] for sch, (_, sm) in runs.items()},
-    "remesh_every_mm": scene["remesh"]["every_mm"],
+    "remesh_every_mm": scene.remesh.every_mm,
     "max_rel_area_change": {sch: sm["max_rel_area_change"] for sch, (_, sm) in runs.items()},
     "max_penetration_mm": {sch: sm["max_penetration_mm"] for sch, (_, sm) in runs.items()},
     "max_von_mises_MPa": {sch: sm["max_von_mises_MPa"] for sch, (_, sm) in runs.items()},
@@ -431,7 +395,7 @@ if __name__ == "__main__":
 # ## Exercises
 #
 # 1. **Longer cut.** The demo scene stops at 0.1 mm (`pfem-skfem run` on the demo file runs it
-#    whole). Run twice as far (`scene_with(scene, cut={"travel_mm": 0.2}, output={"steady_window_mm":
+#    whole). Run twice as far (`scene.replace(cut={"travel_mm": 0.2}, output={"steady_window_mm":
 #    [0.1, 0.2]})`). When does the feed force appear, and when does
 #    `summary["chip"]["thickness_mm"]` become measurable? Compare the chip thickness with the depth
 #    of cut (the chip compression ratio).
@@ -446,7 +410,7 @@ if __name__ == "__main__":
 #    Which scheme is cheaper at each speed? The explicit step count per mm grows with V, the
 #    implicit one does not: estimate where they cross and compare with the paper's ~27 m/s.
 # 6. **Failure and resume.** Make a run fail with a contact penalty far too soft to hold the
-#    workpiece back: `scene_with(scene, tool={"penalty_scale": 0.001, "penalty_floor_E_hmin": 0.0})`
+#    workpiece back: `scene.replace(tool={"penalty_scale": 0.001, "penalty_floor_E_hmin": 0.0})`
 #    stops within about 20 implicit steps with `RunFailure: particle … lost through the tool: it is
 #    6.00e-03 mm inside (limit 5.00e-03 mm = h_min/2)` (fewer steps per mm, by contrast, do not make
 #    the demo fail: the implicit scheme is unconditionally stable and cuts a step that does not

@@ -39,27 +39,27 @@ def run_one(travel, steps_per_mm=2500, penalty_E_hmin=100.0, contact="augmented"
     from reduced_cut import reduced_scene
 
     scene = reduced_scene(travel)
-    scene.data["implicit"]["steps_per_mm"] = float(steps_per_mm)
-    scene.data["tool"]["penalty_E_hmin"] = float(penalty_E_hmin)
-    scene.data["tool"]["contact"] = contact
+    change = {"implicit": {"steps_per_mm": float(steps_per_mm)},
+              "tool": {"penalty_E_hmin": float(penalty_E_hmin), "contact": contact}}
     if speed is not None:
-        scene.data["cut"]["speed_m_s"] = float(speed)
+        change["cut"] = {"speed_m_s": float(speed)}
     for (section, key), value in (edits or {}).items():
-        scene.data[section][key] = value
+        change.setdefault(section, {})[key] = value
     edits = {k: v for k, v in (edits or {}).items() if k != ("tool", "implicit_impact")}
     if impact is not None:
-        scene.data["tool"]["implicit_impact"] = impact
+        change["tool"]["implicit_impact"] = impact
+    scene = scene.replace(**change)
     tag = f"{scheme}_{contact}_{steps_per_mm}_{penalty_E_hmin:g}_{travel:g}" + "".join(
         f"_{k}={v}" for (_, k), v in sorted(edits.items())) + ("" if speed in (None, 10.0) else f"_v{speed:g}")
     if scheme == "implicit":
-        tag += "_" + scene.data["tool"]["implicit_impact"]
+        tag += "_" + scene.tool_section.implicit_impact
     cache = Path(out) / "rows.json"
     rows = {t: renamed(r) for t, r in json.loads(cache.read_text()).items()} if cache.exists() else {}
     if tag in rows:
         rows[tag].update(sampling_error(Path(out) / tag, scene))
         return rows[tag]
     s = run_scene(scene, Path(out) / tag, scheme=scheme, progress=False, overwrite=True)
-    rows[tag] = {"scheme": scheme, "contact": contact, "impact": scene.data["tool"]["implicit_impact"], "steps_per_mm": steps_per_mm,
+    rows[tag] = {"scheme": scheme, "contact": contact, "impact": scene.tool_section.implicit_impact, "steps_per_mm": steps_per_mm,
             "penalty_E_hmin": penalty_E_hmin, "Fc_N_per_mm": s["steady"]["Fc_N_per_mm"],
             "Ff_N_per_mm": s["steady"]["Ff_N_per_mm"],
             "steps": s["steps"], "particles_end": s["particles_end"],
@@ -82,7 +82,7 @@ def sampling_error(folder, scene):
     d = read_forces(Path(folder) / "forces.csv")
     a, b = scene.steady_window
     w = (d["travel_mm"] >= a) & (d["travel_mm"] <= b)
-    n = max((b - a) / scene.data["output"]["filter_wavelength_mm"], 1.0)
+    n = max((b - a) / scene.output.filter_wavelength_mm, 1.0)
     return {"Fc_se_N_per_mm": float(d["Fc_filtered_N_per_mm"][w].std() / np.sqrt(n)),
             "Ff_se_N_per_mm": float(d["Ff_filtered_N_per_mm"][w].std() / np.sqrt(n))}
 

@@ -63,11 +63,10 @@ def diagnose(run_dir: str | Path) -> list[dict]:
 
     run_dir = Path(run_dir)
     scene = parse_scene((run_dir / "scene.toml").read_text())
-    sc = scene.data
-    H = sc["workpiece"]["height_mm"]
-    d = sc["cut"]["depth_mm"]
-    R = sc["tool"]["radius_mm"]
-    rake = sc["tool"]["rake_angle_deg"]
+    H = scene.workpiece.height_mm
+    d = scene.cut.depth_mm
+    R = scene.tool_section.radius_mm
+    rake = scene.tool_section.rake_angle_deg
     V = scene.speed
     tool0 = scene.tool()
     forces = read_forces(run_dir / "forces.csv")
@@ -96,7 +95,7 @@ def diagnose(run_dir: str | Path) -> list[dict]:
         Fc = float(np.mean(forces["Fc_N_per_mm"][window])) if window.any() else float("nan")
         Ff = float(np.mean(forces["Ff_N_per_mm"][window])) if window.any() else float("nan")
         band = (x[:, 1] > H + 0.5 * d) & (x[:, 1] < H + 1.5 * d)        # the band of the leg width
-        width = (_leg_width(tool.gap(x[band]), 2.0 * sc["mesh"]["spacing_fine_mm"])
+        width = (_leg_width(tool.gap(x[band]), 2.0 * scene.mesh.spacing_fine_mm)
                  if band.any() else float("nan"))
         touching = np.flatnonzero(np.abs(cf).sum(axis=1) > 0.0)
         rake_len = 0.0

@@ -198,9 +198,10 @@ def scene_text(case: Case) -> str:
     travel, cadences fitted to it, and the case's edits. Validated only when parsed, so that an
     out-of-range edit is refused by the scene schema as a user's file would be."""
     from pfem_skfem.cutting import load_scene
+    from pfem_skfem.cutting.scene import toml_text
 
     scene = load_scene(HERE / "scenes" / "aisi4340_10.toml")
-    data = copy.deepcopy(scene.data)
+    data = scene.to_dict()
     data["scene"]["name"] = case.name
     data["scheme"]["name"] = case.scheme      # the scene declares its scheme (no override)
     if not case.paper_size:
@@ -212,7 +213,7 @@ def scene_text(case: Case) -> str:
         data["output"]["frame_every_mm"] = T
     for section, values in case.edits.items():
         data[section].update(values)
-    return type(scene)(data=data).to_toml()
+    return toml_text(data)
 
 
 def _finite(x) -> bool:
@@ -223,12 +224,12 @@ def _sanity(run, summary: dict) -> list[str]:
     """The reasons the completed ``run`` is not sane (empty: sane)."""
     import numpy as np
 
-    sc = run.scene.data
+    sc = run.scene
     bad = []
     st = summary.get("steady", {})
     Fc, Ff = st.get("Fc_N_per_mm"), st.get("Ff_N_per_mm")
     mat = run.material
-    d, H, h_min = sc["cut"]["depth_mm"], sc["workpiece"]["height_mm"], sc["mesh"]["h_min_mm"]
+    d, H, h_min = sc.cut.depth_mm, sc.workpiece.height_mm, sc.mesh.h_min_mm
     if not (_finite(Fc) and Fc > 0.0):
         bad.append(f"steady F_c = {Fc!r} is not positive and finite")
     elif Fc > 20.0 * (mat.A + mat.B) * d:
@@ -240,7 +241,7 @@ def _sanity(run, summary: dict) -> list[str]:
         bad.append("non-finite positions or temperatures in the final state")
     cut_layer = run.x0[:, 1] > H - d
     rise = float((s.x[cut_layer, 1] - H).max()) if cut_layer.any() else float("nan")
-    need = 0.25 * min(d, sc["cut"]["travel_mm"])
+    need = 0.25 * min(d, sc.cut.travel_mm)
     if not rise > need:
         bad.append(f"no chip: the cut layer rose {rise:.3g} mm above the surface (need > {need:.3g})")
     gap = float(run.tool0.position(s.t).gap(s.x).min())
@@ -274,7 +275,7 @@ def work(case: Case, out: Path) -> dict:
 def _work(case: Case, out: Path, res: dict) -> None:
     from pfem_skfem.cutting import CuttingRun, RunFailure, SceneError, parse_scene
     from pfem_skfem.cutting.planning.budget import TooLong, OutOfMemory, preflight
-    from pfem_skfem.cutting.scene.loader.meaning import scene_warnings
+    from pfem_skfem.cutting.scene.meaning import scene_warnings
     from pfem_skfem.integrators import NumericalFailure
 
     try:

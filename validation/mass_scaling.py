@@ -65,7 +65,8 @@ def run_one(speed: float, travel: float, factor: float | None, out: Path) -> dic
         return rows[tag]
     if factor is not None:
         # the guard at its largest limit: every run finishes and its peak ratio is measured
-        scene.data["explicit"].update({"mass_scaling": float(factor), "mass_scaling_kinetic_limit": 1.0})
+        scene = scene.replace(scheme={"name": scheme},
+                              explicit={"mass_scaling": float(factor), "mass_scaling_kinetic_limit": 1.0})
     tic, cpu = time.perf_counter(), time.process_time()
     try:
         s = run_scene(scene, out / tag, scheme=scheme, progress=False, overwrite=True)
@@ -128,7 +129,7 @@ def _compare(rows: list[dict]) -> None:
 
     ref = rows[0]
     scene = reduced_scene(TRAVEL_MM, ref["speed_m_s"])
-    rho, d, h_min = scene.material().density, scene.data["cut"]["depth_mm"], scene.data["mesh"]["h_min_mm"]
+    rho, d, h_min = scene.material().density, scene.cut.depth_mm, scene.mesh.h_min_mm
     V = scene.speed
     for r in rows:
         for key in ("Fc", "Ff"):

@@ -39,9 +39,7 @@ def run(quick: bool = False, out: str | Path = "runs/newton_tolerance", values=V
     travel = 0.2 if quick else 0.4
     rows = []
     for tol in values:
-        scene = reduced_scene(travel)
-        scene.data["implicit"]["tolerance"] = 1e-4
-        scene.data["implicit"]["correction_tolerance"] = tol
+        scene = reduced_scene(travel).replace(implicit={"tolerance": 1e-4, "correction_tolerance": tol})
         cpu0 = time.process_time()
         s = run_scene(scene, Path(out) / f"correction_{tol:g}", scheme="implicit", overwrite=True)
         cpu = time.process_time() - cpu0

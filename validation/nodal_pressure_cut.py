@@ -53,8 +53,7 @@ def run(quick: bool = False, out: str | Path = "runs/nodal_pressure_cut", progre
     travel = 0.2 if quick else 0.4
     rows = {}
     for formulation in FORMULATIONS:
-        scene = rc.reduced_scene(travel)
-        scene.data["scheme"]["formulation"] = formulation
+        scene = rc.reduced_scene(travel).replace(scheme={"name": "explicit", "formulation": formulation})
         folder = Path(out) / formulation
         summary = run_scene(scene, folder, scheme="explicit", progress=progress, overwrite=True)
         with np.load(folder / "checkpoint.npz") as ck:

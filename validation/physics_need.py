@@ -71,8 +71,7 @@ def run(speeds=(10.0, 27.0), travel: float = 0.4, scheme: str = "explicit",
         for name in variants or VARIANTS:
             overrides = VARIANTS[name]
             sc = reduced_scene(travel, speed=float(speed))
-            for section, keys in overrides.items():
-                sc.data[section].update(keys)
+            sc = sc.replace(**overrides)
             tic, cpu = time.perf_counter(), time.process_time()
             s = run_scene(sc, Path(out) / f"{speed:g}_{name}", scheme=scheme, progress=progress, overwrite=True)
             steady = s.get("steady") or {}

@@ -66,7 +66,7 @@ def check(studies=STUDIES) -> list[dict]:
             p = predict(case.scene, cal)
             measured = float(r["cpu_s"])
             out.append({"study": study, "case": case.name, "scheme": case.scheme,
-                        "speed_m_s": case.scene.data["cut"]["speed_m_s"],
+                        "speed_m_s": case.scene.cut.speed_m_s,
                         "fitted": (study, case.name) in FITTED, "steps": int(float(r["steps"])),
                         "predicted_steps": p.steps, "cpu_s": measured, "predicted_cpu_s": p.cpu_s,
                         "error": p.cpu_s / measured - 1.0, "revision": r.get("revision") or ""})

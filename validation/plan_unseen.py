@@ -58,11 +58,7 @@ def scene_of(name: str, travel: float):
 
     speed, changes = SCENES[name]
     scene = reduced_scene(travel, speed=speed)
-    for section, values in changes.items():
-        scene.data[section].update(values)
-    scene.data["scene"]["name"] = f"unseen_{name}"
-    scene.data["output"]["plots"] = False
-    return scene
+    return scene.replace(**changes, scene={"name": f"unseen_{name}"}, output={"plots": False})
 
 
 def _read(path: Path) -> list[dict]:

@@ -40,12 +40,10 @@ def reduced_scene(travel: float, speed: float = 10.0):
 
     path = HERE / "scenes" / f"aisi4340_{speed:g}.toml"
     scene = load_scene(path if path.exists() else HERE / "scenes" / "aisi4340_10.toml")
-    scene.data["cut"]["speed_m_s"] = float(speed)
-    for section, values in COARSE.items():
-        scene.data[section].update(values)
-    scene.data["cut"]["travel_mm"] = travel
-    scene.data["output"]["steady_window_mm"] = [0.5 * travel, travel]
-    return scene
+    edits = {section: dict(values) for section, values in COARSE.items()}
+    edits["cut"] = {"speed_m_s": float(speed), "travel_mm": travel}
+    edits["output"]["steady_window_mm"] = [0.5 * travel, travel]
+    return scene.replace(**edits)
 
 
 def run(quick: bool = False, schemes=("explicit", "implicit"), out: str | Path = "runs/reduced_cut",

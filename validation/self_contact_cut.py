@@ -50,13 +50,9 @@ def scene(quick: bool, self_contact: bool, speed: float = 30.0, travel: float = 
     if quick:
         from reduced_cut import COARSE
 
-        for section, values in COARSE.items():
-            sc.data[section].update(values)
-    sc.data["cut"]["travel_mm"] = travel
-    sc.data["physics"]["self_contact"] = self_contact
-    sc.data["output"]["plots"] = False
-    sc.data["output"]["steady_window_mm"] = [0.5 * travel, travel]
-    return sc
+        sc = sc.replace(**COARSE)
+    return sc.replace(cut={"travel_mm": travel}, physics={"self_contact": self_contact},
+                      output={"plots": False, "steady_window_mm": [0.5 * travel, travel]})
 
 
 def _steady(run_dir: Path, lo: float, hi: float):
@@ -132,7 +128,7 @@ def run(quick: bool = False, out: str | Path = "runs/self_contact", scheme: str 
             except RunFailure:
                 pass   # its cause is in FAILED.txt
         res["runs"]["modelled" if modelled else "default"] = measure(
-            folder, modelled, sc.data["mesh"]["h_min_mm"], travel)
+            folder, modelled, sc.mesh.h_min_mm, travel)
     return res
 
 

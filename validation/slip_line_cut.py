@@ -47,7 +47,7 @@ QUICK_MESHES = [("coarser: spacing 0.035, h_min 0.011", {"spacing_fine_mm": 0.03
 
 def slip_line_force(scene) -> float:
     """2 k d (N per mm of width) for the scene's material and depth of cut."""
-    return 2.0 * scene.material().A / np.sqrt(3.0) * scene.data["cut"]["depth_mm"]
+    return 2.0 * scene.material().A / np.sqrt(3.0) * scene.cut.depth_mm
 
 
 def scene_for(travel: float, mesh: dict | None = None):
@@ -55,12 +55,7 @@ def scene_for(travel: float, mesh: dict | None = None):
     sys.path.insert(0, str(HERE))
     from reduced_cut import reduced_scene
 
-    scene = reduced_scene(travel)
-    for section, values in SLIP_LINE.items():
-        scene.data[section].update(values)
-    scene.data["mesh"].update(mesh or {})
-    scene.data["output"].update({"plots": False})
-    return scene
+    return reduced_scene(travel).replace(**SLIP_LINE, mesh=mesh or {}, output={"plots": False})
 
 
 def run(quick: bool = False, out: str | Path = "runs/slip_line_cut", progress: bool = False) -> dict:
