@@ -177,7 +177,7 @@ def test_thermal_matrix_equals_forms(distorted):
     grads, areas = kinematics.element_gradients(x, t)
     assembly.fill_thermal(data, pat.scatter, grads, areas, k, drdT)
     bases = forms.build_bases(_mesh(x, t))
-    Kp = asm(forms.plastic_heat_tangent_form, bases.s1, **forms._kw(bases.s1, None, drdtheta=drdT))
+    Kp = asm(forms.plastic_heat_tangent_form, bases.s1, **forms.form_kwargs(bases.s1, None, drdtheta=drdT))
     _close(pat.matrix(data), forms.conductivity(bases, k) - Kp)
 
 

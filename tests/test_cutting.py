@@ -117,12 +117,9 @@ def test_reduced_cut_tool_work_is_dissipated_plastically(reduced):
 
 
 def _tiny_scene(travel=0.012, scheme="implicit"):
-    scene = load_scene(demo_scene_path())
-    scene.data["cut"]["travel_mm"] = travel
-    scene.data["scheme"]["name"] = scheme
-    scene.data["output"].update({"plots": False, "checkpoint_every_mm": 0.004,
-                                 "steady_window_mm": None})
-    return scene
+    return load_scene(demo_scene_path()).replace(
+        cut={"travel_mm": travel}, scheme={"name": scheme},
+        output={"plots": False, "checkpoint_every_mm": 0.004, "steady_window_mm": None})
 
 
 @pytest.mark.parametrize("scheme", ["implicit", "explicit"])
@@ -133,7 +130,7 @@ def test_interrupted_run_resumes_to_the_same_result(tmp_path, scheme):
     run = CuttingRun(_tiny_scene(scheme=scheme), tmp_path / "cut", progress=False)
     run._frame()
     while run.travel < 0.006 - 1e-12:
-        run._step()
+        run.step()
     assert run.c.next_checkpoint > 0.006  # a checkpoint was written at 0.004 mm or later
     del run
     resumed = resume_run(tmp_path / "cut", progress=False)
@@ -229,12 +226,11 @@ def test_frictionless_perfectly_plastic_cut_approaches_the_slip_line_force(tmp_p
 
 def _coarse_cut(travel, name, **sections):
     """The demo scene coarsened to a few hundred particles, the tool touching from the start."""
-    scene = _tiny_scene(travel=travel, scheme=name)
-    scene.data["mesh"].update({"spacing_fine_mm": 0.05, "spacing_coarse_mm": 0.2, "h_min_mm": 0.012})
-    scene.data["cut"]["start_gap_mm"] = 0.0
+    edits = {"mesh": {"spacing_fine_mm": 0.05, "spacing_coarse_mm": 0.2, "h_min_mm": 0.012},
+             "cut": {"start_gap_mm": 0.0}}
     for section, values in sections.items():
-        scene.data[section].update(values)
-    return scene
+        edits[section] = {**edits.get(section, {}), **values}
+    return _tiny_scene(travel=travel, scheme=name).replace(**edits)
 
 
 @pytest.mark.parametrize("scheme", ["explicit", "implicit"])
@@ -273,7 +269,7 @@ def test_refinement_does_not_depend_on_the_heat_fraction(tmp_path):
         scene = _coarse_cut(0.004, "implicit", material={"eta_p": eta_p}, physics={"thermal": False})
         run = CuttingRun(scene, tmp_path / f"eta{eta_p}", progress=False)
         while run.c.remeshes == 0:
-            run._step()
+            run.step()
         inserted[eta_p] = run.c.inserted
     assert inserted[0.0] == inserted[0.9] > 0
 

@@ -49,8 +49,7 @@ def test_the_reduced_cut_of_0_03_mm_finishes(tmp_path):
     """The case of the issue: the reduced 10 m/s explicit cut over 0.03 mm landed on its travel with
     a last step of 1.2e-12 s after 8.9e-10 s ones and stopped at step 2885 of 2886 with "energy
     balance violated ... 7.6 %" (the contact's velocity jump g/h of a 1e-3 h step); it completes."""
-    scene = validation_script("reduced_cut").reduced_scene(0.03)
-    scene.data["output"]["plots"] = False
+    scene = validation_script("reduced_cut").reduced_scene(0.03).replace(output={"plots": False})
     summary = run_scene(scene, tmp_path / "cut", scheme="explicit", progress=False)
     assert summary["status"] == "completed" and summary["steps"] == 2886
     assert summary["travel_mm"] == pytest.approx(0.03, rel=1e-9)

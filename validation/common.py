@@ -222,12 +222,10 @@ def reduced_scene(travel: float, speed: float = 10.0):
 
     path = SCENES / f"aisi4340_{speed:g}.toml"
     scene = load_scene(path if path.exists() else SCENES / "aisi4340_10.toml")
-    scene.data["cut"]["speed_m_s"] = float(speed)
-    for section, values in COARSE.items():
-        scene.data[section].update(values)
-    scene.data["cut"]["travel_mm"] = travel
-    scene.data["output"]["steady_window_mm"] = [0.5 * travel, travel]
-    return scene
+    edits = {section: dict(values) for section, values in COARSE.items()}
+    edits["cut"] = {"speed_m_s": float(speed), "travel_mm": travel}
+    edits["output"]["steady_window_mm"] = [0.5 * travel, travel]
+    return scene.replace(**edits)
 
 
 def run_one(travel, steps_per_mm=2500, penalty_E_hmin=100.0, contact="augmented", out="runs/contact_convergence",
@@ -237,32 +235,32 @@ def run_one(travel, steps_per_mm=2500, penalty_E_hmin=100.0, contact="augmented"
     from pfem_skfem.cutting import run_scene
 
     scene = reduced_scene(travel)
-    scene.data["implicit"]["steps_per_mm"] = float(steps_per_mm)
-    scene.data["tool"]["penalty_E_hmin"] = float(penalty_E_hmin)
-    scene.data["tool"]["contact"] = contact
+    change = {"implicit": {"steps_per_mm": float(steps_per_mm)},
+              "tool": {"penalty_E_hmin": float(penalty_E_hmin), "contact": contact}}
     if speed is not None:
-        scene.data["cut"]["speed_m_s"] = float(speed)
+        change["cut"] = {"speed_m_s": float(speed)}
     for (section, key), value in (edits or {}).items():
-        scene.data[section][key] = value
+        change.setdefault(section, {})[key] = value
     edits = {k: v for k, v in (edits or {}).items() if k != ("tool", "implicit_impact")}
     if impact is not None:
-        scene.data["tool"]["implicit_impact"] = impact
+        change["tool"]["implicit_impact"] = impact
+    scene = scene.replace(**change)
     tag = f"{scheme}_{contact}_{steps_per_mm}_{penalty_E_hmin:g}_{travel:g}" + "".join(
         f"_{k}={v}" for (_, k), v in sorted(edits.items())) + ("" if speed in (None, 10.0) else f"_v{speed:g}")
     if scheme == "implicit":
-        tag += "_" + scene.data["tool"]["implicit_impact"]
+        tag += "_" + scene.tool_section.implicit_impact
     cache = Path(out) / "rows.json"
     rows = {t: renamed(r) for t, r in json.loads(cache.read_text()).items()} if cache.exists() else {}
     if tag in rows:
         rows[tag].update(sampling_error(Path(out) / tag, scene))
         return rows[tag]
     s = run_scene(scene, Path(out) / tag, scheme=scheme, progress=False, overwrite=True)
-    rows[tag] = {"scheme": scheme, "contact": contact, "impact": scene.data["tool"]["implicit_impact"], "steps_per_mm": steps_per_mm,
-            "penalty_E_hmin": penalty_E_hmin, "Fc_N_per_mm": s["steady"]["Fc_N_per_mm"],
-            "Ff_N_per_mm": s["steady"]["Ff_N_per_mm"],
-            "steps": s["steps"], "particles_end": s["particles_end"],
-            "newton_per_step": s.get("newton_iterations_per_step"),
-            "max_penetration_mm": s["max_penetration_mm"], "wall_s": s["wall_time_s"]["total"]}
+    rows[tag] = {"scheme": scheme, "contact": contact, "impact": scene.tool_section.implicit_impact,
+                 "steps_per_mm": steps_per_mm, "penalty_E_hmin": penalty_E_hmin,
+                 "Fc_N_per_mm": s["steady"]["Fc_N_per_mm"], "Ff_N_per_mm": s["steady"]["Ff_N_per_mm"],
+                 "steps": s["steps"], "particles_end": s["particles_end"],
+                 "newton_per_step": s.get("newton_iterations_per_step"),
+                 "max_penetration_mm": s["max_penetration_mm"], "wall_s": s["wall_time_s"]["total"]}
     rows[tag].update(sampling_error(Path(out) / tag, scene))
     cache.write_text(json.dumps(rows, indent=1))
     return rows[tag]
@@ -276,6 +274,6 @@ def sampling_error(folder, scene):
     d = read_forces(Path(folder) / "forces.csv")
     a, b = scene.steady_window
     w = (d["travel_mm"] >= a) & (d["travel_mm"] <= b)
-    n = max((b - a) / scene.data["output"]["filter_wavelength_mm"], 1.0)
+    n = max((b - a) / scene.output.filter_wavelength_mm, 1.0)
     return {"Fc_se_N_per_mm": float(d["Fc_filtered_N_per_mm"][w].std() / np.sqrt(n)),
             "Ff_se_N_per_mm": float(d["Ff_filtered_N_per_mm"][w].std() / np.sqrt(n))}

@@ -54,8 +54,9 @@ from numpy import ndarray
 from scipy import sparse
 from skfem import BilinearForm, LinearForm, asm
 
-from .quadrature_fields import (FormBases, _gradx_scal, _gradx_vec, _kw, _map, _voigt, build_bases,
-                     centroid_rule, deformation_field, element_field, moduli_field, stress_field)
+from .quadrature_fields import (FormBases, build_bases, centroid_rule, deformation_field, element_field,
+                               form_kwargs, moduli_field, spatial_grad_scalar, spatial_grad_vector,
+                               spatial_map, stress_field, voigt_strain)
 
 __all__ = [
     "centroid_rule", "FormBases", "build_bases",
@@ -83,7 +84,7 @@ def mass_form(u, v, w):
 
     Assemble with ``intorder=2`` (:attr:`FormBases.u`). Units t → N·s²/mm per unit thickness.
     """
-    _, det = _map(w)
+    _, det = spatial_map(w)
     return w["rho"] * (u[0] * v[0] + u[1] * v[1]) * det
 
 
@@ -95,8 +96,8 @@ def internal_force_form(v, w):
     ``σ = s/J + p 1`` of Eq. 5 built by the caller), ``F``. Exact with the centroid rule for
     element-constant σ.
     """
-    Finv, det = _map(w)
-    gx, s = _gradx_vec(v, Finv), w["sigma"]
+    Finv, det = spatial_map(w)
+    gx, s = spatial_grad_vector(v, Finv), w["sigma"]
     return (s[0, 0] * gx[0, 0] + s[1, 1] * gx[1, 1] + s[0, 1] * (gx[0, 1] + gx[1, 0])) * det
 
 
@@ -107,8 +108,8 @@ def material_stiffness_form(u, v, w):
     ``K_abij = ∫ ∂N_a/∂x_j c_ijkl ∂N_b/∂x_l dv``, with the Cauchy-based spatial moduli
     ``c = c^τ / J`` in Voigt form. Keywords: ``c`` (3, 3, nelem, nqp) [MPa], ``F``.
     """
-    Finv, det = _map(w)
-    eu, ev, c = _voigt(_gradx_vec(u, Finv)), _voigt(_gradx_vec(v, Finv)), w["c"]
+    Finv, det = spatial_map(w)
+    eu, ev, c = voigt_strain(spatial_grad_vector(u, Finv)), voigt_strain(spatial_grad_vector(v, Finv)), w["c"]
     return np.einsum("a...,ab...,b...->...", ev, c, eu) * det
 
 
@@ -119,8 +120,8 @@ def geometric_stiffness_form(u, v, w):
     ``K_geo,abij = ∫ ∂N_a/∂x_k σ_kl ∂N_b/∂x_l δ_ij dv``, i.e. ``∫ ∇ₓw : (∇ₓΔu σ) dv``.
     Keywords: ``sigma`` (2, 2, nelem, nqp) Cauchy stress [MPa], ``F``.
     """
-    Finv, det = _map(w)
-    gu, gv, s = _gradx_vec(u, Finv), _gradx_vec(v, Finv), w["sigma"]
+    Finv, det = spatial_map(w)
+    gu, gv, s = spatial_grad_vector(u, Finv), spatial_grad_vector(v, Finv), w["sigma"]
     return np.einsum("ik...,kl...,il...->...", gv, s, gu) * det
 
 
@@ -133,8 +134,8 @@ def up_coupling_form(p, v, w):
     the pressure part ``∫ divₓ(w) p dv`` of P_u with respect to the nodal pressures.
     Keyword: ``F``.
     """
-    Finv, det = _map(w)
-    gx = _gradx_vec(v, Finv)
+    Finv, det = spatial_map(w)
+    gx = spatial_grad_vector(v, Finv)
     return (gx[0, 0] + gx[1, 1]) * p * det
 
 
@@ -147,8 +148,8 @@ def pu_coupling_form(u, q, w):
     vector basis, test: scalar basis, ``asm(pu_coupling_form, basis_u, basis_p)`` has shape
     (n_p, n_u). Keywords: ``J`` (nelem, nqp) total volume ratio [-], ``F``.
     """
-    Finv, det = _map(w)
-    gx, J = _gradx_vec(u, Finv), w["J"]
+    Finv, det = spatial_map(w)
+    gx, J = spatial_grad_vector(u, Finv), w["J"]
     return q * (1.0 - np.log(J)) / J**2 * (gx[0, 0] + gx[1, 1]) * det
 
 
@@ -159,7 +160,7 @@ def pressure_mass_form(p, q, w):
     Keywords: ``kappa`` bulk modulus [MPa], ``J`` (nelem, nqp) total volume ratio, ``F``.
     Assemble with ``intorder=2``.
     """
-    _, det = _map(w)
+    _, det = spatial_map(w)
     return p * q / w["kappa"] * det / w["J"]
 
 
@@ -170,7 +171,7 @@ def volumetric_force_form(q, w):
     Keywords: ``J`` (nelem, nqp) total volume ratio, ``F``. Exact with the centroid rule for
     element-constant J.
     """
-    _, det = _map(w)
+    _, det = spatial_map(w)
     J = w["J"]
     return q * np.log(J) / J * det / J
 
@@ -183,7 +184,7 @@ def pressure_l2_form(p, q, w):
     projection term ``∫ ÑᵀÑ dv/J`` for P1 (the centroid value of a P1 function is its element
     mean). Keywords: ``coef`` (number or field), ``J`` (nelem, nqp), ``F``.
     """
-    _, det = _map(w)
+    _, det = spatial_map(w)
     return w["coef"] * p * q * det / w["J"]
 
 
@@ -197,7 +198,7 @@ def heat_capacity_form(t, z, w):
 
     Keywords: ``rho_cp`` [N/(mm²·K)], ``F``. Assemble with ``intorder=2``.
     """
-    _, det = _map(w)
+    _, det = spatial_map(w)
     return w["rho_cp"] * t * z * det
 
 
@@ -207,8 +208,8 @@ def conductivity_form(t, z, w):
 
     Keywords: ``k`` conductivity [N/(s·K)], ``F``.
     """
-    Finv, det = _map(w)
-    gt, gz = _gradx_scal(t, Finv), _gradx_scal(z, Finv)
+    Finv, det = spatial_map(w)
+    gt, gz = spatial_grad_scalar(t, Finv), spatial_grad_scalar(z, Finv)
     return w["k"] * (gt[0] * gz[0] + gt[1] * gz[1]) * det
 
 
@@ -218,7 +219,7 @@ def heat_source_form(z, w):
 
     Keywords: ``r`` (nelem, nqp) volumetric heat source [MPa/s = mW/mm³], ``F``.
     """
-    _, det = _map(w)
+    _, det = spatial_map(w)
     return z * w["r"] * det
 
 
@@ -231,7 +232,7 @@ def plastic_heat_tangent_form(t, z, w):
     Eq. 53 is ``M_θ/h + K_θθ − K_plast``. Keywords: ``drdtheta`` (nelem, nqp) [MPa/(s·K)], ``F``.
     Assemble with ``intorder=2``.
     """
-    _, det = _map(w)
+    _, det = spatial_map(w)
     return w["drdtheta"] * t * z * det
 
 
@@ -241,7 +242,7 @@ def plastic_heat_tangent_form(t, z, w):
 
 def mass_matrix(bases: FormBases, rho, F=None) -> sparse.csr_matrix:
     """Consistent mass matrix (Eq. 19), (n_u, n_u). ``rho`` number or (nelem,) [t/mm³]."""
-    return asm(mass_form, bases.u, **_kw(bases.u, F, rho=rho))
+    return asm(mass_form, bases.u, **form_kwargs(bases.u, F, rho=rho))
 
 
 def lumped_mass(bases: FormBases, rho, F=None) -> tuple[ndarray, ndarray]:
@@ -260,19 +261,19 @@ def lumped_mass(bases: FormBases, rho, F=None) -> tuple[ndarray, ndarray]:
 def internal_force(bases: FormBases, sigma, F=None) -> ndarray:
     """Internal force vector P_u (Eq. 15), (n_u,) [N]. ``sigma`` (nelem, 4) or a field."""
     return asm(internal_force_form, bases.u1, sigma=stress_field(sigma, bases.u1),
-               **_kw(bases.u1, F))
+               **form_kwargs(bases.u1, F))
 
 
 def material_stiffness(bases: FormBases, c, F=None) -> sparse.csr_matrix:
     """Material stiffness (Eq. 89/91), (n_u, n_u). ``c`` (nelem, 3, 3) or a field [MPa]."""
     return asm(material_stiffness_form, bases.u1, c=moduli_field(c, bases.u1),
-               **_kw(bases.u1, F))
+               **form_kwargs(bases.u1, F))
 
 
 def geometric_stiffness(bases: FormBases, sigma, F=None) -> sparse.csr_matrix:
     """Geometric stiffness (Eq. 90/92), (n_u, n_u). ``sigma`` (nelem, 4) or a field [MPa]."""
     return asm(geometric_stiffness_form, bases.u1, sigma=stress_field(sigma, bases.u1),
-               **_kw(bases.u1, F))
+               **form_kwargs(bases.u1, F))
 
 
 def tangent_stiffness(bases: FormBases, c, sigma, F=None) -> sparse.csr_matrix:
@@ -282,22 +283,22 @@ def tangent_stiffness(bases: FormBases, c, sigma, F=None) -> sparse.csr_matrix:
 
 def up_coupling(bases: FormBases, F=None) -> sparse.csr_matrix:
     """K_up (Eq. 37), shape (n_u, n_p)."""
-    return asm(up_coupling_form, bases.s1, bases.u1, **_kw(bases.u1, F))
+    return asm(up_coupling_form, bases.s1, bases.u1, **form_kwargs(bases.u1, F))
 
 
 def pu_coupling(bases: FormBases, J, F=None) -> sparse.csr_matrix:
     """K_pu (Eq. 38), shape (n_p, n_u). ``J`` number or (nelem,) total volume ratio."""
-    return asm(pu_coupling_form, bases.u1, bases.s1, **_kw(bases.u1, F, J=J))
+    return asm(pu_coupling_form, bases.u1, bases.s1, **form_kwargs(bases.u1, F, J=J))
 
 
 def pressure_mass(bases: FormBases, kappa, J=1.0, F=None) -> sparse.csr_matrix:
     """M_p (Eq. 22), (n_p, n_p). ``kappa`` [MPa], ``J`` number or (nelem,)."""
-    return asm(pressure_mass_form, bases.s, **_kw(bases.s, F, kappa=kappa, J=J))
+    return asm(pressure_mass_form, bases.s, **form_kwargs(bases.s, F, kappa=kappa, J=J))
 
 
 def volumetric_force(bases: FormBases, J, F=None) -> ndarray:
     """F_vol (Eq. 23), (n_p,). ``J`` number or (nelem,) total volume ratio."""
-    return asm(volumetric_force_form, bases.s1, **_kw(bases.s1, F, J=J))
+    return asm(volumetric_force_form, bases.s1, **form_kwargs(bases.s1, F, J=J))
 
 
 def stabilization_matrix(bases: FormBases, G, J=1.0, F=None,
@@ -319,14 +320,14 @@ def stabilization_matrix(bases: FormBases, G, J=1.0, F=None,
         Stabilization factor, 1 in the paper.
     """
     coef = alpha / G if isinstance(G, Number) else alpha / np.asarray(G, dtype=float)
-    full = asm(pressure_l2_form, bases.s, **_kw(bases.s, F, coef=coef, J=J))
-    proj = asm(pressure_l2_form, bases.s1, **_kw(bases.s1, F, coef=coef, J=J))
+    full = asm(pressure_l2_form, bases.s, **form_kwargs(bases.s, F, coef=coef, J=J))
+    proj = asm(pressure_l2_form, bases.s1, **form_kwargs(bases.s1, F, coef=coef, J=J))
     return full - proj
 
 
 def heat_capacity(bases: FormBases, rho_cp, F=None) -> sparse.csr_matrix:
     """Consistent heat capacity M_θ (Eq. 20), (n, n). ``rho_cp`` [N/(mm²·K)]."""
-    return asm(heat_capacity_form, bases.s, **_kw(bases.s, F, rho_cp=rho_cp))
+    return asm(heat_capacity_form, bases.s, **form_kwargs(bases.s, F, rho_cp=rho_cp))
 
 
 def lumped_heat_capacity(bases: FormBases, rho_cp, F=None) -> ndarray:
@@ -336,14 +337,14 @@ def lumped_heat_capacity(bases: FormBases, rho_cp, F=None) -> ndarray:
 
 def conductivity(bases: FormBases, k, F=None) -> sparse.csr_matrix:
     """Conductivity matrix K_θθ (Eqs. 16, 54), (n, n). ``k`` [N/(s·K)]."""
-    return asm(conductivity_form, bases.s1, **_kw(bases.s1, F, k=k))
+    return asm(conductivity_form, bases.s1, **form_kwargs(bases.s1, F, k=k))
 
 
 def heat_source(bases: FormBases, r, F=None) -> ndarray:
     """Nodal plastic heat ``∫ Nᵀ r dv`` (Eq. 18), (n,). ``r`` number or (nelem,) [MPa/s]."""
-    return asm(heat_source_form, bases.s1, **_kw(bases.s1, F, r=r))
+    return asm(heat_source_form, bases.s1, **form_kwargs(bases.s1, F, r=r))
 
 
 def plastic_heat_tangent(bases: FormBases, drdtheta, F=None) -> sparse.csr_matrix:
     """K_plast (Eq. 55), (n, n); the thermal Newton matrix is ``M_θ/h + K_θθ − K_plast``."""
-    return asm(plastic_heat_tangent_form, bases.s, **_kw(bases.s, F, drdtheta=drdtheta))
+    return asm(plastic_heat_tangent_form, bases.s, **form_kwargs(bases.s, F, drdtheta=drdtheta))

@@ -21,7 +21,8 @@ from numpy import ndarray
 from skfem import Basis, ElementTriP1, ElementVector, MeshTri
 
 __all__ = ["centroid_rule", "FormBases", "build_bases", "particle_bases", "element_field", "stress_field",
-           "moduli_field", "deformation_field"]
+           "moduli_field", "deformation_field", "form_kwargs", "spatial_map", "spatial_grad_vector",
+           "spatial_grad_scalar", "voigt_strain"]
 
 
 # --------------------------------------------------------------------------------------------
@@ -186,7 +187,7 @@ def deformation_field(F, basis: Basis):
     return None if F is None else element_field(F, basis, ncomp=2)
 
 
-def _kw(basis: Basis, F=None, **fields) -> dict:
+def form_kwargs(basis: Basis, F=None, **fields) -> dict:
     """Keyword dict for :func:`skfem.asm`: F plus scalar per-element fields."""
     kw = {k: element_field(v, basis) for k, v in fields.items()}
     F = deformation_field(F, basis)
@@ -199,7 +200,7 @@ def _kw(basis: Basis, F=None, **fields) -> dict:
 # kinematics inside the forms
 # --------------------------------------------------------------------------------------------
 
-def _map(w):
+def spatial_map(w):
     """Return ``(Finv, detF)`` from ``w.F``, or ``(None, 1.0)`` when no F was passed."""
     if "F" not in w:
         return None, 1.0
@@ -209,18 +210,18 @@ def _map(w):
     return inv, det
 
 
-def _gradx_vec(u, Finv) -> ndarray:
+def spatial_grad_vector(u, Finv) -> ndarray:
     """Spatial gradient ``(∇ₓu)_ij = ∂u_i/∂X_k F⁻¹_kj`` of a vector basis function."""
     g = np.asarray(u.grad)
     return g if Finv is None else np.einsum("ik...,kj...->ij...", g, Finv)
 
 
-def _gradx_scal(u, Finv) -> ndarray:
+def spatial_grad_scalar(u, Finv) -> ndarray:
     """Spatial gradient ``(∇ₓu)_j = ∂u/∂X_k F⁻¹_kj`` of a scalar basis function."""
     g = np.asarray(u.grad)
     return g if Finv is None else np.einsum("k...,kj...->j...", g, Finv)
 
 
-def _voigt(gx: ndarray) -> ndarray:
+def voigt_strain(gx: ndarray) -> ndarray:
     """Engineering strain ``[ε_xx, ε_yy, 2ε_xy]`` of a spatial gradient ``(2, 2, ...)``."""
     return np.array([gx[0, 0], gx[1, 1], gx[0, 1] + gx[1, 0]])

@@ -172,7 +172,7 @@ class ImplicitHeat:
             R = inertia + KT - f
             # K_plast with the centroid rule = exact Jacobian of f for centroid-evaluated r(θ)
             Kp = asm(forms.plastic_heat_tangent_form, bases.s1,
-                     **forms._kw(bases.s1, None, drdtheta=drdT))
+                     **forms.form_kwargs(bases.s1, None, drdtheta=drdT))
             # as the kernels path: iterations 2-3 solve with the first iteration's factorization
             if not 2 <= it <= 3:
                 lu = spla.splu((C + K - Kp).tocsr()[free][:, free].tocsc())

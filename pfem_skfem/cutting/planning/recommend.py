@@ -45,23 +45,22 @@ def calibrate(scene: Scene, scheme: str, steps: int | None = None) -> Calibratio
     from ..run import CuttingRun
 
     n = CALIBRATION_STEPS[scheme] if steps is None else int(steps)
-    scene = Scene(data={k: dict(v) for k, v in scene.data.items()}, source=scene.source)
-    scene.data["output"]["plots"] = False
+    scene = scene.replace(output={"plots": False})
     cpu_all = time.process_time()
     with tempfile.TemporaryDirectory(prefix="pfem-plan-") as tmp:
         run = CuttingRun(scene, f"{tmp}/run", scheme=scheme, progress=False)
         # warm-up, untimed: a step and a remesh compile (or load from numba's cache) the kernels
         # of both; on a fresh install the first remesh alone takes seconds
-        run._step()
-        run._remesh()
-        remesh = run._remesh
+        run.step()
+        run.remesh()
+        remesh = run.remesh
         remesh_cpu = []
 
         def timed_remesh():
             c0 = time.process_time()
             remesh()
             remesh_cpu.append(time.process_time() - c0)
-        run._remesh = timed_remesh
+        run.remesh = timed_remesh
         # the step cost is the median over chunks of the segment (a kernel first called later,
         # e.g. at the first tool contact, compiles inside one chunk only)
         chunks = min(n, 3)
@@ -71,12 +70,12 @@ def calibrate(scene: Scene, scheme: str, steps: int | None = None) -> Calibratio
             m = (n * (k + 1)) // chunks - done
             c0, r0 = time.process_time(), sum(remesh_cpu)
             for _ in range(m):
-                run._step()
+                run.step()
             chunk_cost.append((time.process_time() - c0 - (sum(remesh_cpu) - r0)) / m)
             done += m
         wall_per_cpu = (time.perf_counter() - wall0) / max(time.process_time() - cpu0, 1e-9)
         particles, dt = run.state.x.shape[0], (run.state.t - t0) / n
-        run._remesh()                      # one more, so that a remesh is always timed
+        run.remesh()                      # one more, so that a remesh is always timed
     return Calibration(scheme, n, particles, float(sorted(chunk_cost)[len(chunk_cost) // 2]), dt,
                        time.process_time() - cpu_all, float(sorted(remesh_cpu)[len(remesh_cpu) // 2]),
                        len(remesh_cpu), wall_per_cpu)
@@ -91,11 +90,11 @@ def plan(scene: Scene, *, schemes=("explicit", "implicit"), tolerance: float = 2
     ``validation/results/speed_accuracy.csv``, if given)."""
     from ..scene import check_formulation
 
-    out = {"scene": scene.name, "travel_mm": scene.data["cut"]["travel_mm"],
-           "speed_m_s": scene.data["cut"]["speed_m_s"], "tolerance_pct": tolerance, "schemes": {}}
+    out = {"scene": scene.name, "travel_mm": scene.cut.travel_mm,
+           "speed_m_s": scene.cut.speed_m_s, "tolerance_pct": tolerance, "schemes": {}}
     for scheme in schemes:
         try:
-            check_formulation(scene.data, scheme)
+            check_formulation(scene, scheme)
             cal = calibrate(scene, scheme)
         except SceneError as err:   # a scheme the scene cannot run is reported, not fatal
             out["schemes"][scheme] = {"refused": str(err)}

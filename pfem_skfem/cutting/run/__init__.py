@@ -1,7 +1,7 @@
 """One run of a scene: the driver and what it builds, measures and writes.
 
-* :mod:`.setup` — what a run builds from its scene: the first cloud, the tool contact, the
-  remeshing options, and per mesh the problem, supports and integrator;
+* :mod:`.setup` — :class:`RunSetup`, what a run builds from its scene: the first cloud, the tool
+  contact, the remeshing options, and per mesh the problem, supports and integrator;
 * :mod:`.driver` — :class:`CuttingRun`, the loop of steps, remeshing, output and checkpoints;
 * :mod:`.launch` — :func:`run_scene` and :func:`resume_run`, which start or continue one;
 * :mod:`.state_fields` — the field schema of a run's state (element and nodal fields);
@@ -17,8 +17,9 @@ from .chip import FACE_LAYER, chip_of_checkpoint, chip_particles, chip_thickness
 from .driver import CuttingRun, RunFailure
 from .launch import resume_run, run_scene
 from .replot import plot_run
-from .setup import initial_cloud, remesh_options, tool_contact
+from .setup import RunSetup, initial_cloud, remesh_options, tool_contact
 
 __all__ = ["chip_of_checkpoint", "chip_particles", "chip_thickness", "Counters", "CuttingRun",
-           "FACE_LAYER", "initial_cloud", "plot_run", "remesh_options", "prepare_run_folder", "read_checkpoint", "restore", "resume_run",
-           "run_scene", "RunFailure", "RunFolderError", "tool_contact"]
+           "FACE_LAYER", "initial_cloud", "plot_run", "prepare_run_folder", "read_checkpoint",
+           "remesh_options", "restore", "resume_run", "run_scene", "RunFailure", "RunFolderError",
+           "RunSetup", "tool_contact"]

@@ -115,7 +115,7 @@ def write_checkpoint(path: Path, state: State, x0: np.ndarray, triangles: np.nda
     """Write ``path`` (``.npz``) atomically: mesh, fields, time, counters and scheme, the force
     filter's state ``filter_state``, the remesh cadence's current ``cadence_min_quality`` and
     the implicit predictor's carried increment ``predictor`` (``{"t", "step", "h", "du", "dp"}``,
-    :meth:`CuttingRun._remesh`; a resumed run then starts Newton from it as the uninterrupted one)."""
+    :meth:`CuttingRun.remesh`; a resumed run then starts Newton from it as the uninterrupted one)."""
     path = Path(path)
     meta = {"t": state.t, "step": state.step, "dt": state.dt, "counters": counters.__dict__,
             "cadence_travel": counters.travel_since_remesh, "scheme": scheme,

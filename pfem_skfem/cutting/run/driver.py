@@ -77,14 +77,14 @@ class CuttingRun:
 
     def __init__(self, scene: Scene, out_dir: str | Path, *, scheme: str | None = None,
                  progress: bool = True, overwrite: bool = False, _resume: dict | None = None):
-        # a run owns its copy of the scene: the caller's object is not changed by the override
-        scene = Scene(data=copy.deepcopy(scene.data), source=scene.source)
         if scheme is not None:
             if scheme not in ("explicit", "implicit"):
                 raise ValueError(f"scheme must be 'explicit' or 'implicit', got {scheme!r}")
-            scene.data["scheme"]["name"] = scheme
-        check_formulation(scene.data, scene.data["scheme"]["name"])  # judged for the override too
-        self.scene, sc = scene, scene.data
+            if scheme != scene.scheme.name:
+                # a new validated scene (the caller's is immutable): refuses what the scheme lacks
+                scene = scene.replace(scheme={"name": scheme})
+        check_formulation(scene, scene.scheme.name)
+        self.scene = scene
         self.out = Path(out_dir)
         if _resume is None:
             prepare_run_folder(self.out, overwrite)
@@ -94,16 +94,16 @@ class CuttingRun:
         self._resume_point: dict | None = None   # see _snapshot
         self._predictor: dict | None = None      # the increment carried over the last remesh
         self._melt_nodes, self._melt_warned = 0, False
-        self.scheme = sc["scheme"]["name"]
-        self.material = scene.material()
-        self.V = scene.speed
-        self.travel_total = sc["cut"]["travel_mm"]
-        self.tool0 = scene.tool()
-        self.contact = setup.tool_contact(scene, self.tool0)
-        self.remesh_options = setup.remesh_options(scene)
-        self.cadence = RemeshCadence(travel=sc["remesh"]["every_mm"], min_quality=sc["remesh"]["min_quality"])
+        self.scheme = scene.scheme.name
+        self.V = scene.derived.speed
+        self.travel_total = scene.cut.travel_mm
+        self.cadence = RemeshCadence(travel=scene.remesh.every_mm, min_quality=scene.remesh.min_quality)
+        # everything the scene means for the physics of the run, built in one place
+        self.setup = setup.RunSetup(scene)
+        self.material, self.tool0 = self.setup.material, self.setup.tool0
+        self.contact, self.remesh_options = self.setup.contact, self.setup.remesh_options
         if _resume is None:
-            self.state, self.triangles, self.segments = setup.initial_cloud(scene)
+            self.state, self.triangles, self.segments = self.setup.initial_cloud()
             self.x0 = self.state.x.copy()  # original particle positions (chip detection, output)
             self.c = checkpoint.Counters(particles_start=self.state.x.shape[0])
             (self.out / "scene.toml").write_text(scene.to_toml())
@@ -112,8 +112,10 @@ class CuttingRun:
             self._predictor = checkpoint.restore_predictor(_resume)
             self.cadence.advance(meta["cadence_travel"])
             if meta.get("cadence_min_quality") is not None:
-                # lowered at each remesh to the new mesh's own quality (see _remesh)
+                # lowered at each remesh to the new mesh's own quality (see remesh)
                 self.cadence.min_quality = meta["cadence_min_quality"]
+        self._build_mesh_objects()
+        self._seed_predictor()
         resume, t_resume = _resume is not None, None if _resume is None else self.state.t
         self.frames = VTKSeries(self.out / "frames", name="frame", resume=resume, truncate_after=t_resume)
         if resume:
@@ -122,19 +124,16 @@ class CuttingRun:
             for path in (self.out / "frames").glob("frame_*.vtu"):
                 if path.name not in listed:
                     path.unlink()
-        every = sc["output"]["force_every_mm"]
+        every = scene.output.force_every_mm
         self.forces = ForceLog(self.out / "forces.csv", speed=self.V, dt=every / self.V,
-                                  wavelength=max(sc["output"]["filter_wavelength_mm"], 2.5 * every),
+                                  wavelength=max(scene.output.filter_wavelength_mm, 2.5 * every),
                                   resume=resume, truncate_after=t_resume,
                                   filter_state=None if _resume is None else _resume.get("filter_zi"))
-        self._build_mesh_objects()
-        self._seed_predictor()
 
     def _build_mesh_objects(self):
         """Problem, boundary conditions, contact candidates and integrator of the current mesh."""
-        m = setup.build_mesh_objects(self.scene, self.material, self.state, self.triangles,
-                                     self.segments, self.contact, self.tool0, self.c.wall,
-                                     self.c.tool_work_mJ)
+        m = self.setup.mesh_objects(self.state, self.triangles, self.segments, self.c.wall,
+                                    self.c.tool_work_mJ)
         self.problem, self.boundary, self.integrator, self.stable = (
             m.problem, m.boundary, m.integrator, m.stable)
 
@@ -171,7 +170,7 @@ class CuttingRun:
                 self._checkpoint()
             last_post = 0.0
             while self.travel < self.travel_total * (1 - 1e-12):
-                self._step()
+                self.step()
                 # a travel past the end by round-off would make tqdm warn ("clamping frac")
                 bar.update(min(self.travel, self.travel_total) - bar.n)
                 if time.perf_counter() - last_post > 0.5:
@@ -217,11 +216,11 @@ class CuttingRun:
             except Exception as err:  # a broken state must not hide the status of the run
                 summary = {"status": status, "summary_error": f"{type(err).__name__}: {err}"}
             write_summary(self.out / "summary.json", summary)
-        if self.scene.data["output"]["plots"]:
+        if self.scene.output.plots:
             self._plots()
         return summary
 
-    def _step(self):
+    def step(self):
         """One step, and the cadences after it. A step that inverts an element or whose Newton
         fails on a mesh that has already aged is retried once on a fresh mesh of the last good
         state (a PFEM mesh is disposable: remeshing is the cure for a tangled one); a failure on a
@@ -241,7 +240,7 @@ class CuttingRun:
             log.info("step %d failed on a mesh %.2e mm old (%s): remeshing and retrying",
                      self.c.step + 1, self.c.travel_since_remesh, err)
             self.c.rescue_remeshes += 1
-            self._remesh()
+            self.remesh()
             self._rescued = True
             self._advance()
         self._after_step()
@@ -287,7 +286,7 @@ class CuttingRun:
         # no remesh on the last step: the final state is the one of the last frame and the summary
         finished = self.travel >= self.travel_total * (1 - 1e-12)
         if not finished and self.cadence.due(*((self.state.x.T, self.triangles.T) if check_quality else ())):
-            self._remesh()
+            self.remesh()
         if self.c.remeshes > remeshes_before:
             self._rescued = False
             # right after a remesh every mesh object (integrator, stable step, factorizations) is
@@ -295,7 +294,7 @@ class CuttingRun:
             # continues exactly as the uninterrupted one would have (tests/test_resume.py)
             due = self.travel >= self.c.next_checkpoint - 1e-12
             if due:
-                self.c.next_checkpoint = self.travel + self.scene.data["output"]["checkpoint_every_mm"]
+                self.c.next_checkpoint = self.travel + self.scene.output.checkpoint_every_mm
             self._snapshot()
             if due:
                 self._checkpoint()
@@ -319,17 +318,19 @@ class CuttingRun:
         self._last_force = (acc[0] / acc[2], acc[1] / acc[2])
         self.forces.log(s.t, travel, *self._last_force)
         self.c.force_acc = [0.0, 0.0, 0.0]
-        self.c.next_force = travel + self.scene.data["output"]["force_every_mm"]
+        self.c.next_force = travel + self.scene.output.force_every_mm
 
     # ------------------------------------------------------------------ remeshing
-    def _remesh(self):
+    def remesh(self):
+        """Remesh the current state now (the checks at every remesh first: a particle lost through
+        the tool, self-contact), carrying the implicit predictor's increment to the new mesh."""
         tic = time.perf_counter()
         s = self.state
         self._track(s)
-        h_min = self.scene.data["mesh"]["h_min_mm"]
+        h_min = self.scene.derived.h_min
         self.c.max_penetration = max(self.c.max_penetration,
                                      check_tool_penetration(self.tool0.position(s.t), s, h_min))
-        if not self.scene.data["physics"]["self_contact"]:
+        if not self.scene.physics.self_contact:
             check_self_contact(s, self.segments, h_min, self.V * s.t)
         # the implicit predictor's last increment goes on per particle to the next mesh (a fresh
         # mesh otherwise starts Newton from zero: 1-2 more iterations every 5 steps)
@@ -339,7 +340,7 @@ class CuttingRun:
             carry["predictor_dp"] = last.dp
         self.state, self.x0, self.triangles, self.segments, rec, carried = remesh_state(
             s, self.x0, self.triangles, self.segments, self.tool0.position(s.t), self.remesh_options,
-            mixed=self.scene.data["scheme"]["formulation"] in ("mixed", "nodal_pressure"),
+            mixed=self.scene.scheme.formulation in ("mixed", "nodal_pressure"),
             kappa=self.material.kappa, extra_nodal=carry)
         self._predictor = None if last is None else {
             "t": self.state.t, "step": self.state.step, "h": last.h, "du": carried["predictor_du"],
@@ -358,7 +359,7 @@ class CuttingRun:
         # the quality trigger fires on elements that degraded since this remesh: a constrained
         # Delaunay mesh keeps the boundary, so a poor boundary element may be the best available
         # and must not trigger a remesh every step
-        q = self.scene.data["remesh"]["min_quality"]
+        q = self.scene.remesh.min_quality
         self.cadence.min_quality = min(q, 0.5 * rec.min_quality) if np.isfinite(rec.min_quality) else q
         self._build_mesh_objects()
         self._seed_predictor()
@@ -397,7 +398,7 @@ class CuttingRun:
         self.frames.write(self.state, self.triangles, travel=self.travel,
                           tool=self.tool0.position(self.state.t))
         self.c.frames += 1
-        self.c.next_frame = self.travel + self.scene.data["output"]["frame_every_mm"]
+        self.c.next_frame = self.travel + self.scene.output.frame_every_mm
 
     def _write_failure(self, s: State, message: str):
         """Write the last good state (always on the current mesh: a failed remesh raises before
@@ -456,7 +457,7 @@ class CuttingRun:
             plot_forces(self.out / "forces.csv", self.out / "forces.png", window=self.scene.steady_window)
             plot_fields(self.state, self.triangles, self.out / "fields.png",
                         tool=self.tool0.position(self.state.t),
-                        depth=self.scene.data["cut"]["depth_mm"],
+                        depth=self.scene.cut.depth_mm,
                         title=f"{self.scene.name}, {self.scheme}: travel {self.travel:.4g} mm")
         except Exception as err:  # plots are a convenience: never lose a finished run to them
             log.warning("plotting failed: %s", err)

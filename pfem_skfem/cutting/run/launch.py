@@ -43,7 +43,7 @@ def resume_run(out_dir: str | Path, *, progress: bool = True) -> dict:
     except (OSError, ValueError, AttributeError):
         pass   # no or unreadable summary (killed while writing it): the checkpoint decides
     travel = scene.speed * checkpoint.metadata(ck)["t"]
-    if status == "completed" or travel >= scene.data["cut"]["travel_mm"] * (1 - 1e-12):
+    if status == "completed" or travel >= scene.cut.travel_mm * (1 - 1e-12):
         raise RunFolderError(f"the run in {str(out)!r} is already completed ({travel:.6g} mm of "
                              f"travel): nothing to resume, its results are unchanged")
     run = CuttingRun(scene, out, scheme=checkpoint.metadata(ck)["scheme"], progress=progress, _resume=ck)
@@ -53,7 +53,7 @@ def resume_run(out_dir: str | Path, *, progress: bool = True) -> dict:
         # (the cure the run itself tries first), rather than repeating the failing step
         log.info("resuming a failed run (%s): remeshing first", failed.read_text().strip()[:200])
         try:
-            run._remesh()
+            run.remesh()
         except NumericalFailure as err:   # a stop no new mesh cures (self-contact, inertia): say so
             raise RunFailure(f"cannot resume {str(out)!r}, it stops again: {err}") from err
         failed.unlink()
