@@ -9,26 +9,8 @@ from pfem_skfem.contact import Region
 
 
 def closest_reference(self, points):  # self: a pfem_skfem.contact.Tool
-    """Signed distance, closest feature, outward normal and closest point (vectorized numpy).
-
-    Parameters
-    ----------
-    points : array_like, shape (..., 2)
-        Query points in mm.
-
-    Returns
-    -------
-    g : ndarray, shape (...)
-        Signed distance in mm: > 0 outside the tool, < 0 inside (penetration).
-    region : ndarray of int, shape (...)
-        :class:`Region` value of the closest feature.
-    normal : ndarray, shape (..., 2)
-        Unit outward normal of the tool (from the tool into the workpiece) at the closest point;
-        ``x = q + g n``. At a convex vertex (face end, or the tip of a sharp tool) it is the
-        direction from the vertex to the point. It is the gradient of ``g``.
-    q : ndarray, shape (..., 2)
-        Closest point on the tool surface in mm.
-    """
+    """(g, region, normal, q) of ``points`` (mm) as :meth:`pfem_skfem.contact.Tool.closest`
+    returns them (its docstring: signs, regions, the normal at a vertex), in vectorized numpy."""
     X = np.asarray(points, dtype=float)
     shape = X.shape[:-1]
     X = X.reshape(-1, 2)

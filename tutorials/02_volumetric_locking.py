@@ -53,7 +53,7 @@ OUT.mkdir(parents=True, exist_ok=True)
 # The Cook's membrane problem lives in the validation script; load it from its file.
 _here = pathlib.Path(__file__).resolve().parent if "__file__" in globals() else pathlib.Path.cwd()
 _spec = importlib.util.spec_from_file_location(
-    "cook_membrane", _here.parent / "validation" / "cook_membrane.py")
+    "cook_membrane", _here.parent / "validation" / "analytic" / "cook_membrane.py")
 cook = importlib.util.module_from_spec(_spec)
 _spec.loader.exec_module(cook)
 
