@@ -22,7 +22,7 @@ from __future__ import annotations
 import math
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
-from typing import ClassVar
+from typing import ClassVar, Iterator
 
 import numpy as np
 
@@ -79,6 +79,18 @@ class TimeIntegrator(ABC):
     def seed_increment(self, state: State, carried: CarriedIncrement) -> None:
         """Start the next step from ``carried`` (transferred to this mesh's particles); a scheme
         without a predictor ignores it."""
+
+    def evolve(self, state: State, h: float, intervals: int) -> Iterator[State]:
+        """Yield every state reached in ``intervals`` successive :meth:`advance` calls of ``h``
+        (s) from ``state`` (several per interval where the scheme cuts a step)."""
+        if not h > 0.0:
+            raise ValueError(f"the interval h must be > 0 s, got {h}")
+        if intervals < 0:
+            raise ValueError(f"the number of intervals must be >= 0, got {intervals}")
+        s = state
+        for _ in range(intervals):
+            for s in self.advance(s, h):
+                yield s
 
 
 def equal_substeps(h: float, step: float) -> tuple[int, float]:

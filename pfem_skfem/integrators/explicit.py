@@ -465,12 +465,7 @@ def evolve(problem: Problem, state: State, dt: float, nsteps: int, *,
 
     >>> # for s in evolve(problem, state0, dt, 1000): ...
     """
-    if nsteps < 0:
-        raise ValueError(f"nsteps must be >= 0, got {nsteps}")
     stepper = ExplicitIntegrator(problem, state, dt, contact=contact, energy_tolerance=energy_tolerance,
                                  lagged_pressure=lagged_pressure, assembly=assembly,
                                  energy_scale_floor=energy_scale_floor, mass_scaling=mass_scaling)
-    s = state
-    for _ in range(nsteps):
-        s = stepper.step(s)
-        yield s
+    yield from stepper.evolve(state, dt, nsteps)

@@ -536,17 +536,8 @@ class ImplicitIntegrator(TimeIntegrator):
 def evolve(problem: Problem, state: State, dt: float, nsteps: int, *,
            contact: ImplicitContact | None = None, options: NewtonOptions = NewtonOptions(),
            assembly: str = "kernels", solver: str = "auto") -> Iterator[State]:
-    """Generator: yield every accepted state of ``nsteps`` trapezoidal steps of size ``dt``.
-
-    A cut step yields its sub-steps (their ``dt`` attribute says how long each was).
-    """
-    if not dt > 0.0:
-        raise ValueError(f"dt must be > 0, got {dt}")
-    if nsteps < 0:
-        raise ValueError(f"nsteps must be >= 0, got {nsteps}")
-    stepper = ImplicitIntegrator(problem, state, contact=contact, options=options,
-                                 assembly=assembly, solver=solver)
-    s = state
-    for _ in range(nsteps):
-        for s in stepper.advance(s, dt):
-            yield s
+    """Generator: yield every accepted state of ``nsteps`` trapezoidal steps of size ``dt`` (s)
+    (:meth:`TimeIntegrator.evolve <pfem_skfem.integrators.TimeIntegrator.evolve>`; a cut step
+    yields its sub-steps, whose ``dt`` attribute says how long each was)."""
+    yield from ImplicitIntegrator(problem, state, contact=contact, options=options, assembly=assembly,
+                                  solver=solver, step_size=dt).evolve(state, dt, nsteps)
