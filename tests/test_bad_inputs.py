@@ -69,6 +69,7 @@ CASES = [
     ("empty-out", lambda t: ["run", "--out", ""], 2, "--out must name a folder"),
     ("out-is-file", lambda t: ["run", "--out", file_at(t)], 3, "is a file, not a folder"),
     ("out-under-file", lambda t: ["run", "--out", file_at(t) + "/sub/dir"], 3, "which is a file, not a folder"),
+    ("out-in-proc", lambda t: ["run", "--out", "/proc/pfem_skfem_test/out"], 3, "/proc/pfem_skfem_test/out"),  # root: mkdir fails; a user: not writable
     ("never-touches", lambda t: ["check", S(t, cut={"start_gap_mm": 0.1})], 2, "ends before the tool touches the workpiece"),
     ("molten", lambda t: ["check", S(t, workpiece={"temperature_K": 1700.0})], 2, "[workpiece] temperature_K = 1700.0 must be below [material] T_melt_K = 1648.0"),
     ("no-strength", lambda t: ["check", S(t, material={"A_MPa": 0.0, "B_MPa": 0.0})], 2, "A_MPa = B_MPa = 0"),

@@ -144,3 +144,137 @@ def test_nodes_above_the_melt_temperature_are_reported(tmp_path, caplog):
 def test_no_melting_no_warning(tmp_path):
     summary = run_scene(coarse_scene("implicit", travel=0.004), tmp_path / "cut", progress=False)
     assert summary["above_melting"]["nodes_max"] == 0 and summary["above_melting"]["warning"] is None
+
+
+def _fill_the_disk(monkeypatch, after_mm, everything=True):
+    """From the first frame past ``after_mm`` of travel on, writes fail with ENOSPC: the frames,
+    and with ``everything`` also the force log, the checkpoint (leaving a half-written temporary,
+    as a full disk does), the summary and every atomic write (the failure record)."""
+    import errno
+
+    from pfem_skfem import io as pio
+    from pfem_skfem.cutting.run import checkpoint as ck_module
+
+    full = {"on": False}
+
+    def enospc(*_a, **_k):
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    write_frame = VTKSeries.write
+
+    def frame(self, state, triangles, *, travel, **kw):
+        if travel > after_mm:
+            full["on"] = True
+        if full["on"]:
+            enospc()
+        return write_frame(self, state, triangles, travel=travel, **kw)
+
+    monkeypatch.setattr(VTKSeries, "write", frame)
+    if not everything:
+        return
+    savez, flush, atomic = ck_module.np.savez, pio.ForceLog.flush, pio.atomic_write_bytes
+    summary = run_module.write_summary
+
+    def half_savez(file, *a, **k):
+        if full["on"]:
+            with open(file, "wb") as f:
+                f.write(b"PK\x03\x04 half a checkpoint")
+            enospc()
+        return savez(file, *a, **k)
+
+    monkeypatch.setattr(ck_module.np, "savez", half_savez)
+    monkeypatch.setattr(pio.ForceLog, "flush", lambda self: enospc() if full["on"] else flush(self))
+    monkeypatch.setattr(pio, "atomic_write_bytes",
+                        lambda *a, **k: enospc() if full["on"] else atomic(*a, **k))
+    monkeypatch.setattr(run_module, "write_summary",
+                        lambda *a, **k: enospc() if full["on"] else summary(*a, **k))
+
+
+@pytest.fixture(scope="module")
+def straight_explicit(tmp_path_factory):
+    out = tmp_path_factory.mktemp("straight") / "cut"
+    run_scene(coarse_scene("explicit", travel=0.012), out, progress=False)
+    return out
+
+
+@pytest.mark.parametrize("everything", [True, False], ids=["disk_full", "frames_fail"])
+def test_an_io_failure_resumes_bit_identically_from_the_last_checkpoint(tmp_path, monkeypatch,
+                                                                        straight_explicit, everything):
+    """An I/O error is the disk's, not the physics': the run stops with the OSError (exit 3 at the
+    command line), leaves no temporary checkpoint, records the failure as kind "io" where the disk
+    still takes the record, and once the disk is back a resume continues from the last checkpoint
+    as it is (no remesh first): forces and final state equal the uninterrupted run's bit for bit."""
+    from pfem_skfem.cutting.run import read_failure
+
+    out = tmp_path / "cut"
+    _fill_the_disk(monkeypatch, after_mm=0.007, everything=everything)
+    with pytest.raises(OSError, match="No space left"):
+        run_scene(coarse_scene("explicit", travel=0.012), out, progress=False)
+    assert not (out / "checkpoint.tmp.npz").exists()
+    record = read_failure(out)
+    if everything:
+        # nothing could be written: no record, and the summary is the last checkpoint's
+        assert record is None
+        assert json.loads((out / "summary.json").read_text())["status"] == "running"
+    else:
+        assert record[0] == "io" and "No space left" in record[1]
+        assert json.loads((out / "summary.json").read_text())["status"].startswith("failed: I/O error")
+    monkeypatch.undo()                                    # space is freed
+    resumed = resume_run(out, progress=False)
+    straight = json.loads((straight_explicit / "summary.json").read_text())
+    assert resumed["status"] == "completed" and read_failure(out) is None
+    assert (resumed["steps"], resumed["remeshes"]) == (straight["steps"], straight["remeshes"])
+    a, b = read_forces(straight_explicit / "forces.csv"), read_forces(out / "forces.csv")
+    for column in ("travel_mm", "Fc_N_per_mm", "Ff_N_per_mm", "Fc_filtered_N_per_mm"):
+        np.testing.assert_array_equal(b[column], a[column])
+    with np.load(straight_explicit / "checkpoint.npz") as ca, np.load(out / "checkpoint.npz") as cb:
+        np.testing.assert_array_equal(cb["x"], ca["x"])
+
+
+def test_cli_exits_3_on_an_io_error_during_the_run(tmp_path, monkeypatch, capsys):
+    _fill_the_disk(monkeypatch, after_mm=0.003, everything=False)
+    scene = tmp_path / "s.toml"
+    scene.write_text(coarse_scene("explicit", travel=0.006).to_toml())
+    assert main(["run", str(scene), "--out", str(tmp_path / "o"), "--no-progress"]) == 3
+    err = capsys.readouterr().err
+    assert "I/O error" in err and "No space left" in err and "Traceback" not in err
+
+
+def test_sigterm_is_an_interrupt_with_a_resumable_checkpoint(tmp_path):
+    """`kill` (SIGTERM, a batch system's stop) during a run: status interrupted, exit 143, the
+    last resume point checkpointed; the resume then finishes the cut as the uninterrupted run."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    scene = tmp_path / "s.toml"
+    scene.write_text(coarse_scene("explicit", travel=0.04).to_toml())
+    out = tmp_path / "o"
+    env = dict(os.environ, OPENBLAS_NUM_THREADS="1")
+    proc = subprocess.Popen([sys.executable, "-m", "pfem_skfem", "run", str(scene), "--out", str(out),
+                             "--no-progress"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True, env=env)
+    try:
+        deadline = time.monotonic() + 120
+        # terminated once it has taken steps past its first remesh (forces logged, not finished)
+        while time.monotonic() < deadline and proc.poll() is None:
+            forces = out / "forces.csv"
+            if forces.is_file() and len(forces.read_text().splitlines()) > 4:
+                break
+            time.sleep(0.05)
+        assert proc.poll() is None, "the run ended before it could be terminated"
+        proc.send_signal(signal.SIGTERM)
+        _, err = proc.communicate(timeout=120)
+    finally:
+        proc.kill()
+    assert proc.returncode == 143, err
+    assert "terminated (SIGTERM)" in err and "Traceback" not in err
+    assert json.loads((out / "summary.json").read_text())["status"] == "interrupted"
+    resumed = resume_run(out, progress=False)
+    straight = run_scene(coarse_scene("explicit", travel=0.04), tmp_path / "straight", progress=False)
+    assert resumed["status"] == "completed"
+    assert (resumed["steps"], resumed["remeshes"]) == (straight["steps"], straight["remeshes"])
+    np.testing.assert_array_equal(read_forces(out / "forces.csv")["Fc_N_per_mm"],
+                                  read_forces(tmp_path / "straight" / "forces.csv")["Fc_N_per_mm"])

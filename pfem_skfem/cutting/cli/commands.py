@@ -23,6 +23,7 @@ EXIT_CODES = {
     3: "I/O error: an output folder that cannot be written, an unreadable checkpoint",
     4: "out of memory (estimated before the start, or hit during the run)",
     130: "interrupted (a resumable checkpoint was written)",
+    143: "terminated by SIGTERM (a resumable checkpoint was written)",
 }
 
 DESCRIPTION = """\
@@ -60,7 +61,7 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("scene", nargs="?", help="scene TOML file (default: the demo scene)")
     r.add_argument("--scheme", choices=("explicit", "implicit"), help="override [scheme] name")
     r.add_argument("--out", help="output folder (default: runs/<scene name>_<scheme>)")
-    r.add_argument("--overwrite", action="store_true", help="clear an existing output folder first")
+    r.add_argument("--overwrite", action="store_true", help="clear an earlier run's folder first (only a run's own files; a folder holding anything else is refused)")
     r.add_argument("--max-hours", type=float, default=24.0, metavar="H",
                    help="refuse an explicit run estimated above H hours of wall time (default 24)")
     r.add_argument("--force", action="store_true", help="run even above --max-hours")
@@ -124,7 +125,7 @@ def main(argv: list[str] | None = None) -> int:
         from .study import command as study_command
         return study_command(args)
     from ..planning import OutOfMemory, TooLong
-    from ..run import RunFailure, RunFolderError
+    from ..run import RunFailure, RunFolderError, RunTerminated
     from ..scene import SceneError
 
     # before the start: everything refused here is the input's fault
@@ -148,16 +149,21 @@ def main(argv: list[str] | None = None) -> int:
     try:
         summary = go()
     except RunFolderError as err:   # an existing run folder, or a completed run to resume
+        if isinstance(err, OSError):  # a folder that cannot be created or written: the disk's
+            return _error(3, f"I/O error: {err}")
         return _error(2, f"error: {err}")
     except RunFailure as err:
         return _error(1, f"run failed: {err}\nthe last good state is in {out} "
                          f"(failure.vtu, checkpoint.npz)")
+    except RunTerminated:
+        return _error(143, f"terminated (SIGTERM); continue with `pfem-skfem resume {out}`")
     except KeyboardInterrupt:
         return _error(130, f"interrupted; continue with `pfem-skfem resume {out}`")
     except MemoryError:
         return _error(4, f"out of memory during the run; the last checkpoint is in {out}")
     except OSError as err:
-        return _error(3, f"I/O error during the run: {err}")
+        return _error(3, f"I/O error during the run: {err}\nthe last checkpoint is in {out}: once "
+                         f"the disk is writable, `pfem-skfem resume {out}` continues it exactly")
     except Exception as err:  # noqa: BLE001 - one named line, never a traceback
         return _error(1, f"run failed: unexpected {type(err).__name__}: {err}; "
                          f"the last checkpoint is in {out}")

@@ -6,15 +6,18 @@
 * :mod:`.launch` — :func:`run_scene` and :func:`resume_run`, which start or continue one;
 * :mod:`.state_fields` — the field schema of a run's state (element and nodal fields);
 * :mod:`.remeshing` — one remesh of the run's state through the PFEM pipeline;
-* :mod:`.checkpoint` — the run folder, the driver's counters and the resumable ``checkpoint.npz``;
+* :mod:`.folder` — the run folder: what a run writes, its marker, its lock, overwrite;
+* :mod:`.checkpoint` — the driver's counters and the resumable ``checkpoint.npz``;
 * :mod:`.contact_checks`, :mod:`.inertia_guard` — the checks at every remesh and frame;
 * :mod:`.chip`, :mod:`.metrics` — the chip's measures; steady forces, maxima and the summary;
 * :mod:`.replot` — the plots of a saved run redrawn from its files.
 """
 
-from .checkpoint import Counters, RunFolderError, prepare_run_folder, read_checkpoint, restore
+from .checkpoint import Counters, read_checkpoint, restore
+from .folder import (RunFolderError, RunFolderLock, foreign_entries, prepare_run_folder, read_failure,
+                     write_failure)
 from .chip import FACE_LAYER, chip_of_checkpoint, chip_particles, chip_thickness
-from .driver import CuttingRun, RunFailure
+from .driver import CuttingRun, RunFailure, RunTerminated
 from .launch import resume_run, run_scene
 from .replot import plot_run
 from .setup import RunSetup, initial_cloud, remesh_options, tool_contact
@@ -22,4 +25,5 @@ from .setup import RunSetup, initial_cloud, remesh_options, tool_contact
 __all__ = ["chip_of_checkpoint", "chip_particles", "chip_thickness", "Counters", "CuttingRun",
            "FACE_LAYER", "initial_cloud", "plot_run", "prepare_run_folder", "read_checkpoint",
            "remesh_options", "restore", "resume_run", "run_scene", "RunFailure", "RunFolderError",
-           "RunSetup", "tool_contact"]
+           "RunFolderLock", "RunTerminated", "foreign_entries", "read_failure", "RunSetup", "tool_contact",
+           "write_failure"]

@@ -1,4 +1,5 @@
-"""Run state on disk: the driver's counters and the resumable ``checkpoint.npz``.
+"""Run state on disk: the driver's counters and the resumable ``checkpoint.npz`` (the folder that
+holds them: :mod:`.folder`).
 
 A checkpoint holds the mesh (triangles, boundary segments), every field of the state
 (:mod:`.state_fields`), the force log's low-pass filter state (``filter_zi``, when it has one) and, as
@@ -10,7 +11,6 @@ writing keeps the previous checkpoint.
 from __future__ import annotations
 
 import json
-import shutil
 import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -18,52 +18,11 @@ from pathlib import Path
 import numpy as np
 
 from ...fem import State
+from .folder import RunFolderError
 from .state_fields import pack_state, unpack_state
 
-__all__ = ["Counters", "RunFolderError", "prepare_run_folder", "write_checkpoint", "read_checkpoint",
-           "metadata", "restore", "restore_predictor"]
-
-#: files whose presence makes a folder a run folder (one of them is written at a run's start)
-RUN_FILES = ("scene.toml", "summary.json", "checkpoint.npz", "forces.csv")
-
-
-class RunFolderError(ValueError):
-    """An output folder that cannot take this run: it already holds one (and overwrite was not
-    asked), it is not a folder, or its run cannot be resumed (completed, no readable checkpoint).
-    Raised before any work; the CLI reports it as invalid input (exit code 2)."""
-
-
-def prepare_run_folder(out: Path, overwrite: bool = False) -> None:
-    """Create the output folder ``out`` of a new run.
-
-    An existing folder that holds anything is refused (its frames, ``FAILED.txt`` or
-    ``failure.vtu`` would be mixed with the new run's and a later ``resume`` would misread them),
-    unless ``overwrite``, which empties it first; a non-empty folder that holds no run
-    (:data:`RUN_FILES`) is never emptied.
-    """
-    out = Path(out)
-    if out.exists() and not out.is_dir():
-        raise RunFolderError(f"output folder {str(out)!r} is a file, not a folder")
-    if out.is_dir() and any(out.iterdir()):
-        if not overwrite:
-            raise RunFolderError(
-                f"output folder {str(out)!r} already holds a run or other files: choose another "
-                f"folder, continue it with `pfem-skfem resume {out}`, or replace it with "
-                f"--overwrite (overwrite=True)")
-        if not any((out / name).exists() for name in RUN_FILES):
-            raise RunFolderError(f"output folder {str(out)!r} is not empty and holds no run "
-                                 f"(none of {', '.join(RUN_FILES)}): it is not cleared; choose "
-                                 f"another folder")
-        for child in out.iterdir():
-            if child.is_dir() and not child.is_symlink():
-                shutil.rmtree(child)
-            else:
-                child.unlink()
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as err:
-        raise RunFolderError(f"cannot create output folder {str(out)!r}: {err}") from None
-
+__all__ = ["Counters", "write_checkpoint", "read_checkpoint", "metadata", "restore",
+           "restore_predictor"]
 
 @dataclass
 class Counters:
@@ -127,9 +86,14 @@ def write_checkpoint(path: Path, state: State, x0: np.ndarray, triangles: np.nda
         if predictor.get("dp") is not None:
             extra["predictor_dp"] = np.asarray(predictor["dp"], dtype=float)
     tmp = path.with_name(path.stem + ".tmp.npz")
-    np.savez(tmp, meta=np.array(json.dumps(meta)), triangles=triangles, segments=segments,
-             **pack_state(state, x0), **extra)
-    tmp.replace(path)
+    try:
+        np.savez(tmp, meta=np.array(json.dumps(meta)), triangles=triangles, segments=segments,
+                 **pack_state(state, x0), **extra)
+        tmp.replace(path)
+    except BaseException:
+        # a full disk (or a kill) mid-write: the previous checkpoint stands, no half file beside it
+        tmp.unlink(missing_ok=True)
+        raise
 
 
 def read_checkpoint(path: Path) -> dict:

@@ -12,8 +12,10 @@ series (``frames/frame_*.vtu`` + ``frames/frame.pvd``), ``checkpoint.npz`` (resu
 any other exception after its start, raises :class:`RunFailure` after writing the last good state
 (``failure.vtu`` + checkpoint), ``FAILED.txt`` and a summary whose ``status`` names the cause.
 
-A new run refuses an output folder that already holds one unless ``overwrite``
-(:func:`~.checkpoint.prepare_run_folder`). A resumed run equals the uninterrupted one (forces raw
+A new run refuses an output folder that already holds one unless ``overwrite``, and clears only
+a folder a run made that holds nothing but a run's files (:func:`~.folder.prepare_run_folder`);
+a run holds the folder's lock (:class:`~.folder.RunFolderLock`) from its construction to the end
+of :meth:`CuttingRun.run` (or :meth:`CuttingRun.close`). A resumed run equals the uninterrupted one (forces raw
 and filtered, frames, summary but its wall times): it continues from a *resume point*, a state
 right after a remesh (or the start), where every mesh object is built afresh anyway. Regular
 checkpoints are taken there; Ctrl-C writes the last resume point, not the state of the moment
@@ -26,7 +28,9 @@ from __future__ import annotations
 import contextlib
 import copy
 import logging
+import signal
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -41,13 +45,13 @@ from . import checkpoint
 from . import inertia_guard
 from . import metrics
 from . import setup
-from .checkpoint import RunFolderError, prepare_run_folder
+from .folder import RunFolderError, RunFolderLock, lock_run_folder, prepare_run_folder, write_failure
 from .contact_checks import check_self_contact, check_tool_penetration
 from .remeshing import remesh_state
 from ..scene import Scene
 from ..scene import check_formulation
 
-__all__ = ["CuttingRun", "RunFailure", "RunFolderError"]
+__all__ = ["CuttingRun", "RunFailure", "RunFolderError", "RunTerminated"]
 
 log = logging.getLogger("pfem_skfem.cutting.run.driver")
 
@@ -55,6 +59,29 @@ log = logging.getLogger("pfem_skfem.cutting.run.driver")
 class RunFailure(RuntimeError):
     """The run stopped on a numerical failure or an unexpected error after its start; the last good
     state, ``FAILED.txt`` and a ``failed`` summary are on disk."""
+
+
+class RunTerminated(KeyboardInterrupt):
+    """SIGTERM during a run (a batch system's stop, ``kill``): handled as Ctrl-C, i.e. the last
+    resume point is checkpointed and the summary says ``interrupted``; the CLI exits 143."""
+
+
+@contextlib.contextmanager
+def _sigterm_as_interrupt():
+    """SIGTERM raises :class:`RunTerminated` in the run (main thread only: a signal handler
+    cannot be set elsewhere, e.g. in a dask worker's thread); the previous handler comes back."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def terminated(signum, _frame):
+        raise RunTerminated(f"terminated by signal {signum} (SIGTERM)")
+
+    previous = signal.signal(signal.SIGTERM, terminated)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
 
 
 class CuttingRun:
@@ -71,12 +98,14 @@ class CuttingRun:
     progress
         Show a tqdm progress bar.
     overwrite
-        Empty an output folder that already holds a run; without it such a folder is refused
-        with :class:`RunFolderError`.
+        Clear an output folder that already holds a run (only a run's own files, in a folder a
+        run made); without it such a folder is refused with :class:`RunFolderError`, as is a
+        folder another process is writing.
     """
 
     def __init__(self, scene: Scene, out_dir: str | Path, *, scheme: str | None = None,
-                 progress: bool = True, overwrite: bool = False, _resume: dict | None = None):
+                 progress: bool = True, overwrite: bool = False, _resume: dict | None = None,
+                 _lock: RunFolderLock | None = None):
         if scheme is not None:
             if scheme not in ("explicit", "implicit"):
                 raise ValueError(f"scheme must be 'explicit' or 'implicit', got {scheme!r}")
@@ -87,7 +116,17 @@ class CuttingRun:
         self.scene = scene
         self.out = Path(out_dir)
         if _resume is None:
-            prepare_run_folder(self.out, overwrite)
+            self._lock = prepare_run_folder(self.out, overwrite)
+        else:
+            self._lock = _lock if _lock is not None else lock_run_folder(self.out, "resume")
+        try:
+            self._start(scene, progress, _resume)
+        except BaseException:
+            self.close()
+            raise
+
+    def _start(self, scene: Scene, progress: bool, _resume: dict | None):
+        """Everything of the construction after the folder is locked."""
         self.progress = progress
         self._rescued = False
         self._last_force = (0.0, 0.0)
@@ -148,8 +187,18 @@ class CuttingRun:
         # BLAS/OpenMP pinned to one thread for the run. OpenBLAS threads the norms and
         # products above ~10k entries; on a loaded 2-core machine those threads stall (implicit
         # step 1,335 ms → 493 ms pinned). threadpoolctl absent: the environment's setting stays.
-        with _one_blas_thread():
-            return self._run()
+        try:
+            with _one_blas_thread(), _sigterm_as_interrupt():
+                return self._run()
+        finally:
+            self.close()
+
+    def close(self) -> None:
+        """Release the run folder's lock (done by :meth:`run` when it returns or raises; for a run
+        driven step by step, call it when done)."""
+        lock = getattr(self, "_lock", None)
+        if lock is not None:
+            lock.release()
 
     def _run(self) -> dict:
         from tqdm import tqdm
@@ -193,11 +242,18 @@ class CuttingRun:
             self._checkpoint()
         except NumericalFailure as err:
             status = f"failed: {err}"
-            self._write_failure(err.last_good or self.state, str(err))
+            self._write_failure(err.last_good or self.state, "numerical", str(err))
             raise RunFailure(str(err)) from err
         except KeyboardInterrupt:
             status = "interrupted"
             self._checkpoint(self._resume_point)
+            raise
+        except OSError as err:
+            # the disk, not the physics (a full disk, a folder gone): the state is sound, so the
+            # record says "io" and a resume continues exactly from the last resume point, which
+            # is checkpointed if the disk still takes it (else the last checkpoint stands)
+            status = f"failed: I/O error at step {self.c.step} ({self.travel:.4g} mm of travel): {err}"
+            self._write_io_failure(status[len("failed: "):])
             raise
         except Exception as err:
             # any other error after the start (e.g. a ValueError of the material law in a rescue
@@ -205,17 +261,26 @@ class CuttingRun:
             cause = (f"unexpected {type(err).__name__} at step {self.c.step} "
                      f"({self.travel:.4g} mm of travel): {err}")
             status = f"failed: {cause}"
-            self._write_failure(self.state, cause)
+            self._write_failure(self.state, "unexpected", cause)
             raise RunFailure(cause) from err
         finally:
             bar.close()
             self._account_total()
-            self.forces.flush()
             try:
-                summary = metrics.summary(self, status)
-            except Exception as err:  # a broken state must not hide the status of the run
-                summary = {"status": status, "summary_error": f"{type(err).__name__}: {err}"}
-            write_summary(self.out / "summary.json", summary)
+                self.forces.flush()
+                try:
+                    summary = metrics.summary(self, status)
+                except Exception as err:  # a broken state must not hide the status of the run
+                    summary = {"status": status, "summary_error": f"{type(err).__name__}: {err}"}
+                write_summary(self.out / "summary.json", summary)
+            except OSError as err:
+                if status != "completed":
+                    # the run's own error is on its way out: this one is only logged
+                    log.error("could not write the summary of the run: %s", err)
+                else:
+                    # a finished cut whose results cannot be written has not completed
+                    self._write_io_failure(f"I/O error writing the run's results: {err}")
+                    raise
         if self.scene.output.plots:
             self._plots()
         return summary
@@ -400,11 +465,21 @@ class CuttingRun:
         self.c.frames += 1
         self.c.next_frame = self.travel + self.scene.output.frame_every_mm
 
-    def _write_failure(self, s: State, message: str):
+    def _write_io_failure(self, message: str):
+        """The record of an I/O failure, and the last resume point as the checkpoint where the
+        disk still takes them (a full disk keeps the last checkpoint, written atomically)."""
+        write_failure(self.out, "io", message)
+        try:
+            self._checkpoint(self._resume_point)
+        except OSError as err:
+            log.error("the last resume point could not be checkpointed (%s): the run resumes "
+                      "from its last checkpoint", err)
+
+    def _write_failure(self, s: State, kind: str, message: str):
         """Write the last good state (always on the current mesh: a failed remesh raises before
         the mesh is replaced) as ``failure.vtu`` and as the checkpoint, and the cause."""
         self.state = s
-        (self.out / "FAILED.txt").write_text(message + "\n")
+        write_failure(self.out, kind, message)
         try:
             pd, cd = frame_fields(s, self.triangles)
             write_vtu(self.out / "failure.vtu", s.x, self.triangles, pd, cd,

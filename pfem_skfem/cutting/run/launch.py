@@ -10,7 +10,7 @@ from pathlib import Path
 
 from ...integrators import NumericalFailure
 from . import checkpoint
-from .checkpoint import RunFolderError
+from .folder import RunFolderError, lock_run_folder, read_failure
 from .driver import CuttingRun, RunFailure
 from ..scene import Scene, parse_scene
 
@@ -35,26 +35,42 @@ def resume_run(out_dir: str | Path, *, progress: bool = True) -> dict:
     ck_path = out / "checkpoint.npz"
     if not ck_path.is_file():
         raise FileNotFoundError(f"no checkpoint in {out} (expected {ck_path})")
-    scene = parse_scene((out / "scene.toml").read_text())
-    ck = checkpoint.read_checkpoint(ck_path)
-    status = None
+    # locked before anything is read: a folder another process writes is not resumed
+    lock = lock_run_folder(out, "resume")
     try:
-        status = json.loads((out / "summary.json").read_text()).get("status")
-    except (OSError, ValueError, AttributeError):
-        pass   # no or unreadable summary (killed while writing it): the checkpoint decides
-    travel = scene.speed * checkpoint.metadata(ck)["t"]
-    if status == "completed" or travel >= scene.cut.travel_mm * (1 - 1e-12):
-        raise RunFolderError(f"the run in {str(out)!r} is already completed ({travel:.6g} mm of "
-                             f"travel): nothing to resume, its results are unchanged")
-    run = CuttingRun(scene, out, scheme=checkpoint.metadata(ck)["scheme"], progress=progress, _resume=ck)
+        scene = parse_scene((out / "scene.toml").read_text())
+        ck = checkpoint.read_checkpoint(ck_path)
+        status = None
+        try:
+            status = json.loads((out / "summary.json").read_text()).get("status")
+        except (OSError, ValueError, AttributeError):
+            pass   # no or unreadable summary (killed while writing it): the checkpoint decides
+        travel = scene.speed * checkpoint.metadata(ck)["t"]
+        failure = read_failure(out)
+        io_failure = failure is not None and failure[0] == "io"
+        # a cut at its end whose results a full disk kept from being written is finished by a
+        # resume (it writes them), not refused
+        if status == "completed" or (travel >= scene.cut.travel_mm * (1 - 1e-12) and not io_failure):
+            raise RunFolderError(f"the run in {str(out)!r} is already completed ({travel:.6g} mm of "
+                                 f"travel): nothing to resume, its results are unchanged")
+        run = CuttingRun(scene, out, scheme=checkpoint.metadata(ck)["scheme"], progress=progress,
+                         _resume=ck, _lock=lock)
+    except BaseException:
+        lock.release()
+        raise
     failed = out / "FAILED.txt"
-    if failed.is_file():
+    if io_failure:
+        # the disk failed, not the physics: the checkpoint is a resume point, continued exactly
+        log.info("resuming after an I/O error (%s): from the last checkpoint as it is", failure[1][:200])
+        failed.unlink()
+    elif failure is not None:
         # the checkpoint of a failed run is its last good state: continue on a fresh mesh of it
         # (the cure the run itself tries first), rather than repeating the failing step
-        log.info("resuming a failed run (%s): remeshing first", failed.read_text().strip()[:200])
+        log.info("resuming a failed run (%s): remeshing first", failure[1][:200])
         try:
             run.remesh()
         except NumericalFailure as err:   # a stop no new mesh cures (self-contact, inertia): say so
+            run.close()
             raise RunFailure(f"cannot resume {str(out)!r}, it stops again: {err}") from err
         failed.unlink()
     return run.run()

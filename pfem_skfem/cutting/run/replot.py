@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from ...io import plot_field_data, plot_forces
+from .folder import lock_run_folder
 
 __all__ = ["frame_files", "plot_run", "read_frame"]
 
@@ -68,11 +69,21 @@ def plot_run(run_dir, frame: int | None = None, *, out_dir=None, forces: bool = 
         No ``scene.toml`` or frame collection in ``run_dir``.
     IndexError
         ``frame`` outside the listed frames.
+    RunFolderError
+        The PNGs go into ``run_dir`` while another process (a run, a resume) writes it.
     """
-    from ..scene import parse_scene
-
     run = Path(run_dir)
     out = run if out_dir is None else Path(out_dir)
+    if out.resolve() != run.resolve() or not (run / "scene.toml").is_file():
+        return _plot(run, out, frame, forces, fields)
+    # drawn into the run's own folder: not while a run, a resume or another plot writes it
+    with lock_run_folder(run, "plot"):
+        return _plot(run, out, frame, forces, fields)
+
+
+def _plot(run: Path, out: Path, frame, forces: bool, fields) -> dict:
+    from ..scene import parse_scene
+
     out.mkdir(parents=True, exist_ok=True)
     scene_file = run / "scene.toml"
     if not scene_file.is_file():

@@ -120,14 +120,28 @@ def run_case(case_dir: str, retry_failed: bool = False) -> dict:
     A done case is not run again; a partial one resumes from its checkpoint; a failed one is
     skipped unless ``retry_failed`` (it then resumes from its last good state). A failure is
     recorded with its named cause in ``case.json`` and returned, never raised, so that one failing
-    case does not stop the others. Returns ``{"name", "state", "cause"}``.
+    case does not stop the others. The case folder is locked for the task
+    (:class:`~pfem_skfem.cutting.run.RunFolderLock`): a case another process is running is left
+    alone and returned as ``"busy"``. Returns ``{"name", "state", "cause"}``.
     """
+    from ..run import RunFolderError, RunFolderLock
+
+    case_dir = Path(case_dir)
+    try:
+        lock = RunFolderLock(case_dir, "study case")
+    except RunFolderError as err:    # another study is running this case: leave it to that one
+        return {"name": read_case(case_dir).get("name", case_dir.name), "state": "busy",
+                "cause": str(err)}
+    with lock:
+        return _run_locked_case(case_dir, retry_failed)
+
+
+def _run_locked_case(case_dir: Path, retry_failed: bool) -> dict:
     from ..run import resume_run
     from ..run import CuttingRun, RunFailure
     from ..scene import parse_scene
 
     os.environ.update(THREAD_ENV)
-    case_dir = Path(case_dir)
     meta = read_case(case_dir)
     state = case_state(case_dir)
     if state == "done" or (state == "failed" and not retry_failed):

@@ -12,6 +12,7 @@ import json
 from pathlib import Path
 
 from ..planning import estimate
+from ..run import read_failure
 from .case import adopted_row, case_state, read_case
 
 __all__ = ["collect", "write_tables", "estimate_case", "read_table", "COLUMNS"]
@@ -67,9 +68,10 @@ def _row(case_dir: Path) -> dict:
     cause = meta.get("failure")
     if state == "failed" and not cause:
         try:
-            cause = (case_dir / "run" / "FAILED.txt").read_text().strip()
+            record = read_failure(case_dir / "run")
         except OSError:
-            cause = None
+            record = None
+        cause = None if record is None else record[1]
     return {
         "case": meta.get("name", case_dir.name), "scheme": meta.get("scheme"),
         "speed_m_s": s.get("cutting_speed_m_s"),
