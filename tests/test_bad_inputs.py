@@ -44,6 +44,12 @@ def file_at(tmp_path):
     return str(tmp_path / "afile")
 
 
+def fifo_at(tmp_path):
+    import os
+    os.mkfifo(tmp_path / "pipe.toml")
+    return str(tmp_path / "pipe.toml")
+
+
 def binary_file(tmp_path):
     path = tmp_path / "bin.toml"
     path.write_bytes(bytes(range(128, 256)) * 4)
@@ -90,6 +96,11 @@ CASES = [
     ("toml-syntax", lambda t: ["check", text_file(t, "[cut\n")], 2, "scene is not valid TOML"),
     ("dir-scene", lambda t: ["check", str(t)], 2, "is a directory, not a TOML file"),
     ("missing-scene", lambda t: ["run", str(t / "nope.toml")], 2, "scene file not found"),
+    ("dev-null-scene", lambda t: ["check", "/dev/null"], 2, "/dev/null is not a regular file (a device, pipe or socket)"),
+    ("fifo-scene", lambda t: ["run", fifo_at(t)], 2, "is not a regular file (a device, pipe or socket)"),
+    ("room-above-melt", lambda t: ["check", S(t, material={"T_room_K": 2000.0})], 2,
+     "[material] T_room_K = 2000.0 must be below T_melt_K = 1648.0 (the AISI_4340 preset's)"),
+    ("resume-a-file", lambda t: ["resume", file_at(t)], 2, "is a file, not a run folder"),
     ("resume-no-dir", lambda t: ["resume", str(t / "nope")], 2, "run folder not found"),
     ("resume-no-checkpoint", lambda t: ["resume", run_folder(t, None)], 2, "no checkpoint in"),
     ("resume-empty", lambda t: ["resume", run_folder(t, b"")], 3, "is unreadable"),
@@ -193,3 +204,24 @@ def test_memory_estimate_is_particles_times_bytes(monkeypatch, capsys, tmp_path)
     monkeypatch.setattr(preflight, "available_memory", lambda: 0.32e9)
     assert cli.main(["check", str(demo_scene_path())]) == 0
     assert "memory: about 0.32 GB (0.3 GB available)" in capsys.readouterr().out
+
+
+def test_a_byte_order_mark_is_ignored(tmp_path, capsys):
+    """A scene saved "UTF-8 with BOM" (Windows editors) is the same scene, not "Invalid statement"."""
+    path = tmp_path / "bom.toml"
+    path.write_text(DEMO.to_toml(), encoding="utf-8-sig")
+    assert path.read_bytes()[:3] == b"\xef\xbb\xbf"
+    assert cli.main(["check", str(path)]) == 0
+    assert load_scene(path) == DEMO
+
+
+def test_scheme_on_the_command_line_stands_for_a_missing_scheme_key(tmp_path, capsys):
+    """`check --scheme explicit` on a scene without ``[scheme] name``: the option gives the key
+    (without it the key is still required)."""
+    lines = [ln for ln in DEMO.to_toml().splitlines() if not ln.startswith("name = \"implicit\"")]
+    path = tmp_path / "noscheme.toml"
+    path.write_text("\n".join(lines) + "\n")
+    assert cli.main(["check", str(path)]) == 2
+    assert "missing required key [scheme] name" in capsys.readouterr().err
+    assert cli.main(["check", str(path), "--scheme", "explicit"]) == 0
+    assert load_scene(path, "explicit").scheme.name == "explicit"

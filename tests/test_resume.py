@@ -242,7 +242,7 @@ def test_an_unreadable_checkpoint_is_a_named_error(tmp_path, straight, content):
     shutil.copytree(straight["implicit"], folder)
     (folder / "summary.json").write_text('{"status": "interrupted"}')
     (folder / "checkpoint.npz").write_bytes(content)
-    with pytest.raises(RunFolderError, match="not a readable checkpoint"):
+    with pytest.raises(RunFolderError, match="is unreadable.*truncated, empty or not a checkpoint"):
         resume_run(folder, progress=False)
 
 

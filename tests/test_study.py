@@ -207,3 +207,126 @@ def test_done_rows_of_an_earlier_table_are_adopted_and_the_rest_runs(tmp_path):
     assert adopt_rows(study, again, table)[0] == []
     with pytest.raises(StudyError, match="no such results table"):
         adopt_rows(study, again, tmp_path / "none.csv")
+
+
+ONE = """[[cases]]
+scenes = ["../scenes/tiny.toml"]
+schemes = ["implicit"]
+[cases.set]
+"cut.travel_mm" = {travel}
+"""
+
+
+def test_an_edited_study_file_refuses_its_stale_cases_unless_rerun_changed(tmp_path, capsys):
+    """The issue's case: travel 0.006 → 0.008 mm in the study file, same --out. The old result is
+    refused by name (and study.toml is not rewritten) until --rerun-changed runs the case anew."""
+    path = _study_file(tmp_path, ONE.format(travel=0.006))
+    out = tmp_path / "out"
+    assert main(["study", str(path), "--out", str(out), "--workers", "1", "--no-progress"]) == 0
+    (case,) = (out / "cases").iterdir()
+    first = (out / "study.toml").read_text()
+    import json
+    sha = json.loads((case / "case.json").read_text())["scene_sha256"]
+    assert len(sha) == 64
+
+    path.write_text(path.read_text().replace("0.006", "0.008"))
+    capsys.readouterr()
+    assert main(["study", str(path), "--out", str(out), "--workers", "1", "--no-progress"]) == 2
+    err = capsys.readouterr().err
+    assert f"{case.name}: [cut] travel_mm 0.006 → 0.008" in err and "--rerun-changed" in err
+    assert (out / "study.toml").read_text() == first           # still the study of the results
+    assert read_forces(case / "run" / "forces.csv")["travel_mm"][-1] == pytest.approx(0.006)
+
+    assert main(["study", str(path), "--out", str(out), "--workers", "1", "--no-progress",
+                 "--rerun-changed"]) == 0
+    assert read_forces(case / "run" / "forces.csv")["travel_mm"][-1] == pytest.approx(0.008)
+    assert "0.008" in (out / "study.toml").read_text()
+    assert json.loads((case / "case.json").read_text())["scene_sha256"] != sha
+    # unchanged now: the same file again is accepted and runs nothing
+    assert main(["study", str(path), "--out", str(out), "--workers", "1", "--no-progress"]) == 0
+
+
+def test_a_key_the_schema_gained_later_is_no_change_of_a_case(tmp_path):
+    """A case folder written before a key existed (its scene.toml lacks it) is the same case
+    while the study file leaves the key at its default."""
+    from pfem_skfem.cutting.study.case import case_change
+
+    path = _study_file(tmp_path, ONE.format(travel=0.006))
+    study, folder = open_study(path, tmp_path / "out")
+    case = study.cases[0]
+    scene_toml = folder / "cases" / case.name / "scene.toml"
+    text = scene_toml.read_text()
+    lines = [ln for ln in text.splitlines() if not ln.startswith("conform_dip_hmin")]
+    assert len(lines) == len(text.splitlines()) - 1
+    scene_toml.write_text("\n".join(lines) + "\n")
+    assert case_change(folder / "cases" / case.name, case.scene, case.scheme) is None
+    assert "scheme implicit → explicit" in case_change(folder / "cases" / case.name, case.scene, "explicit")
+
+
+@pytest.mark.parametrize("content", ["", "{not json", "[1, 2]", '{"name": "x"}'])
+def test_a_corrupt_case_record_is_an_error_naming_the_case(tmp_path, content, capsys):
+    path = _study_file(tmp_path, ONE.format(travel=0.006))
+    study, folder = open_study(path, tmp_path / "out")
+    name = study.cases[0].name
+    (folder / "cases" / name / "case.json").write_text(content)
+    for source in (path, folder):              # the study file, and the study folder itself
+        with pytest.raises(StudyError, match=rf"case '{name}': .*case\.json is unreadable"):
+            open_study(source, tmp_path / "out")
+    assert main(["study", str(folder), "--no-progress"]) == 2
+    assert f"case '{name}'" in capsys.readouterr().err
+
+
+def test_study_inputs_and_faults_are_one_line_with_their_exit_code(tmp_path, capsys):
+    """A binary study file (2), an --out that cannot be made (3), a scheduler that cannot be
+    reached (3, after the 10 s connect timeout): one named line each, no traceback; and --dry-run
+    writes nothing."""
+    path = _study_file(tmp_path, ONE.format(travel=0.006))
+    binary = tmp_path / "studies" / "binary.toml"
+    binary.write_bytes(bytes(range(128, 256)) * 3)
+    cases = [(["study", str(binary)], 2, "is not UTF-8 text"),
+             (["study", str(path), "--out", "/proc/pfem_skfem_test/study"], 3, "I/O error"),
+             (["study", str(path), "--out", str(tmp_path / "o"), "--scheduler", "tcp://127.0.0.1:1"], 3,
+              "cannot reach the dask scheduler at 'tcp://127.0.0.1:1'")]
+    for argv, code, fragment in cases:
+        assert main(argv + ["--no-progress"]) == code, argv
+        err = capsys.readouterr().err
+        assert fragment in err and "Traceback" not in err, err
+    assert main(["study", str(path), "--out", str(tmp_path / "dry"), "--dry-run"]) == 0
+    assert not (tmp_path / "dry").exists()
+
+
+def test_ctrl_c_stops_the_study_and_every_case_resumes(tmp_path):
+    """SIGINT to `pfem-skfem study`: exit 130 with one line, the workers stopped, and the study
+    started again finishes the case from its checkpoint."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    path = _study_file(tmp_path, ONE.format(travel=0.12))
+    out = tmp_path / "out"
+    proc = subprocess.Popen([sys.executable, "-m", "pfem_skfem", "study", str(path), "--out", str(out),
+                             "--workers", "1", "--no-progress"], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, env=dict(os.environ, OPENBLAS_NUM_THREADS="1"))
+    try:
+        deadline = time.monotonic() + 120
+        forces = None
+        while time.monotonic() < deadline and proc.poll() is None:
+            found = list(out.glob("cases/*/run/forces.csv"))
+            if found and len(found[0].read_text().splitlines()) > 3:
+                forces = found[0]
+                break
+            time.sleep(0.1)
+        assert forces is not None and proc.poll() is None, "the case ended before the interrupt"
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=120)
+    finally:
+        proc.kill()
+    assert proc.returncode == 130, err
+    assert "interrupted" in err and "Traceback" not in err
+    case = forces.parent.parent
+    assert case_state(case) == "partial"          # stopped mid-case, its checkpoint kept
+    assert main(["study", str(path), "--out", str(out), "--workers", "1", "--no-progress"]) == 0
+    assert case_state(case) == "done"
+    assert read_forces(forces)["travel_mm"][-1] == pytest.approx(0.12)

@@ -113,6 +113,14 @@ class ForceLog:
         return None if self.filter is None else self.filter.state
 
     @staticmethod
+    def rows_until(path, time: float) -> int:
+        """The complete rows of the log at ``path`` with a time up to ``time`` (s), with the
+        1e-9 relative slack of the printed times; read only (what a resume would keep)."""
+        lines = ForceLog._clean_lines(Path(path).read_text())
+        limit = time * (1.0 + 1e-9)
+        return sum(float(ln.split(",", 1)[0]) <= limit for ln in lines[1:])
+
+    @staticmethod
     def _clean_lines(text: str) -> list[str]:
         """Header + complete data lines of an existing log (an interrupted write may leave a
         partial last line, without its newline or with a missing field)."""

@@ -92,6 +92,16 @@ class VTKSeries:
         if self.tool_frames or self.tool_pvd_path.exists():
             self._write_pvd(self.tool_pvd_path, self.tool_frames)
 
+    @staticmethod
+    def listed(directory, name: str = "frame", until: float | None = None) -> list[Frame] | None:
+        """The frames the collection ``<directory>/<name>.pvd`` lists (up to time ``until`` s,
+        with the 1e-9 relative slack of the times it prints), read only; None without one."""
+        path = Path(directory) / f"{name}.pvd"
+        if not path.is_file():
+            return None
+        frames = VTKSeries._read_pvd(path)
+        return frames if until is None else [f for f in frames if f.time <= until * (1 + 1e-9)]
+
     # ------------------------------------------------------------------ pvd
     @staticmethod
     def _read_pvd(path: Path) -> list[Frame]:

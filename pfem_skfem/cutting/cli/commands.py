@@ -244,6 +244,8 @@ def _prepare_resume(args):
     from ..scene import parse_scene
 
     out = Path(args.dir)
+    if out.exists() and not out.is_dir():
+        raise InputError(f"{out} is a file, not a run folder: resume takes the folder a run wrote")
     if not out.is_dir():
         raise InputError(f"run folder not found: {out}")
     ck_path = out / "checkpoint.npz"
@@ -253,13 +255,13 @@ def _prepare_resume(args):
         text = (out / "scene.toml").read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as err:
         raise OutputError(f"the scene of the run, {out / 'scene.toml'}, is unreadable: {err}") from None
-    parse_scene(text)
+    scene = parse_scene(text)
     try:
         ck = checkpoint.read_checkpoint(ck_path)
+        checkpoint.check_against_scene(ck, scene, ck_path)
         checkpoint.restore(ck)
-        scheme = checkpoint.metadata(ck)["scheme"]
-        if scheme not in ("explicit", "implicit"):
-            raise ValueError(f"unknown scheme {scheme!r}")
+    except checkpoint.CheckpointError as err:   # refused by its cause
+        raise OutputError(str(err)) from None
     except Exception as err:  # noqa: BLE001 - np.load raises many kinds on a damaged file
         raise OutputError(f"checkpoint {ck_path} is unreadable ({type(err).__name__}: {err}): it is "
                           f"truncated, empty or not a checkpoint; start the run again") from None

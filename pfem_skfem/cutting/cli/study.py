@@ -20,6 +20,8 @@ def add_parser(sub) -> argparse.ArgumentParser:
     p.add_argument("--scheduler", help="address of a running dask scheduler (default: a LocalCluster)")
     p.add_argument("--workers", type=int, help="LocalCluster workers (default: one per core)")
     p.add_argument("--retry-failed", action="store_true", help="run failed cases again")
+    p.add_argument("--rerun-changed", action="store_true",
+                   help="run anew the cases the edited study file changed (their results are replaced)")
     p.add_argument("--only", action="append", metavar="PATTERN",
                    help="run only the cases whose name matches this shell pattern (repeatable), "
                         "e.g. --only 'aisi4340_2*' ; the others stay as they are")
@@ -37,6 +39,7 @@ def add_parser(sub) -> argparse.ArgumentParser:
 
 def command(args) -> int:
     """Carry out ``pfem-skfem study``; exit code 0 when every case is done, 1 if any failed."""
+    from ..run import RunFolderError
     from ..study import StudyError
     from ..study import adopt_rows, open_study, plan, run_study, select_cases
 
@@ -44,13 +47,17 @@ def command(args) -> int:
         print(f"pfem-skfem: error: --workers = {args.workers} must be >= 1", file=sys.stderr)
         return 2
     try:
-        study, folder = open_study(args.study, args.out)
+        study, folder = open_study(args.study, args.out, rerun_changed=args.rerun_changed,
+                                   write=not args.dry_run)
         study = select_cases(study, args.only)
         for table in args.adopt or ():
             adopted, skipped = adopt_rows(study, folder, table)
             print(f"adopted {len(adopted)} done case(s) from {table}"
                   + "".join(f"\n  not adopted: {why}" for why in skipped), file=sys.stderr)
-    except StudyError as err:
+    except OSError as err:         # an --out that cannot be created or written
+        print(f"pfem-skfem: I/O error: {err}", file=sys.stderr)
+        return 3
+    except (StudyError, RunFolderError) as err:    # RunFolderError: a case busy or not clearable
         print(f"pfem-skfem: error: {err}", file=sys.stderr)
         return 2
     if args.dry_run:
@@ -62,9 +69,19 @@ def command(args) -> int:
         print(f"{len(rows)} cases in {folder}; about {total / 3600:.1f} h of single-core work left "
               f"(estimate)")
         return 0
-    rows = run_study(study, folder, scheduler=args.scheduler, workers=args.workers,
-                     retry_failed=args.retry_failed, progress=not args.no_progress,
-                     order=args.order)
+    try:
+        rows = run_study(study, folder, scheduler=args.scheduler, workers=args.workers,
+                         retry_failed=args.retry_failed, progress=not args.no_progress,
+                         order=args.order)
+    except KeyboardInterrupt:
+        # run_study has closed the client and the cluster's workers; each case keeps its last
+        # checkpoint (a partial case resumes from it)
+        print(f"pfem-skfem: interrupted; the workers are stopped, and `pfem-skfem study {folder}` "
+              f"resumes every unfinished case", file=sys.stderr)
+        return 130
+    except OSError as err:         # the scheduler unreachable, the study folder unwritable
+        print(f"pfem-skfem: I/O error: {err}", file=sys.stderr)
+        return 3
     failed = [r for r in rows if r["state"] == "failed"]
     print(f"{sum(r['state'] == 'done' for r in rows)} done, {len(failed)} failed, "
           f"{sum(r['state'] in ('pending', 'partial') for r in rows)} left; table in "

@@ -14,8 +14,8 @@
 """
 
 from .checkpoint import Counters, read_checkpoint, restore
-from .folder import (RunFolderError, RunFolderLock, foreign_entries, prepare_run_folder, read_failure,
-                     write_failure)
+from .folder import (RunFolderError, RunFolderLock, foreign_entries, made_by_a_run, prepare_run_folder,
+                     read_failure, write_failure)
 from .chip import FACE_LAYER, chip_of_checkpoint, chip_particles, chip_thickness
 from .driver import CuttingRun, RunFailure, RunTerminated
 from .launch import resume_run, run_scene
@@ -25,5 +25,5 @@ from .setup import RunSetup, initial_cloud, remesh_options, tool_contact
 __all__ = ["chip_of_checkpoint", "chip_particles", "chip_thickness", "Counters", "CuttingRun",
            "FACE_LAYER", "initial_cloud", "plot_run", "prepare_run_folder", "read_checkpoint",
            "remesh_options", "restore", "resume_run", "run_scene", "RunFailure", "RunFolderError",
-           "RunFolderLock", "RunTerminated", "foreign_entries", "read_failure", "RunSetup", "tool_contact",
+           "RunFolderLock", "RunTerminated", "foreign_entries", "made_by_a_run", "read_failure", "RunSetup", "tool_contact",
            "write_failure"]

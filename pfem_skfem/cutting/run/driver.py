@@ -144,7 +144,7 @@ class CuttingRun:
         if _resume is None:
             self.state, self.triangles, self.segments = self.setup.initial_cloud()
             self.x0 = self.state.x.copy()  # original particle positions (chip detection, output)
-            self.c = checkpoint.Counters(particles_start=self.state.x.shape[0])
+            self.c = checkpoint.Counters(particles_start=self.state.x.shape[0], force_rows=0)
             (self.out / "scene.toml").write_text(scene.to_toml())
         else:
             self.state, self.x0, self.triangles, self.segments, self.c, meta = checkpoint.restore(_resume)
@@ -156,6 +156,13 @@ class CuttingRun:
         self._build_mesh_objects()
         self._seed_predictor()
         resume, t_resume = _resume is not None, None if _resume is None else self.state.t
+        if resume:
+            problem = self._lost_outputs(t_resume)
+            if problem:
+                raise RunFolderError(
+                    f"cannot resume {str(self.out)!r}: {problem}. The files a resume appends to "
+                    f"were deleted or cut short since the checkpoint, so the run cannot continue "
+                    f"them; start it again (--overwrite)")
         self.frames = VTKSeries(self.out / "frames", name="frame", resume=resume, truncate_after=t_resume)
         if resume:
             # frames written after the resume point are no longer listed: remove their files too
@@ -168,6 +175,36 @@ class CuttingRun:
                                   wavelength=max(scene.output.filter_wavelength_mm, 2.5 * every),
                                   resume=resume, truncate_after=t_resume,
                                   filter_state=None if _resume is None else _resume.get("filter_zi"))
+
+    def _lost_outputs(self, t: float) -> str | None:
+        """What of the force log and the frame series a resume appends to no longer holds what
+        the checkpoint's counters say was written up to its time ``t`` (s); None: all there.
+        Checkpoints written before the counters held the row count check the frames only."""
+        forces = self.out / "forces.csv"
+        if self.c.force_rows is not None:
+            try:
+                rows = ForceLog.rows_until(forces, t)
+            except (OSError, ValueError):
+                rows = None
+            if rows is None:
+                return f"forces.csv is missing or unreadable (the run had logged {self.c.force_rows} rows)"
+            if rows != self.c.force_rows:
+                return (f"forces.csv holds {rows} rows up to the checkpoint's time, the run had "
+                        f"logged {self.c.force_rows}")
+        try:
+            frames = VTKSeries.listed(self.out / "frames", "frame", until=t)
+        except (OSError, ValueError) as err:
+            return f"frames/frame.pvd is unreadable ({err})"
+        if self.c.frames and frames is None:
+            return f"frames/frame.pvd is missing (the run had written {self.c.frames} frames)"
+        if frames is not None:
+            if len(frames) != self.c.frames:
+                return (f"frames/frame.pvd lists {len(frames)} frames up to the checkpoint's time, "
+                        f"the run had written {self.c.frames}")
+            gone = [f.file for f in frames if not (self.out / "frames" / f.file).is_file()]
+            if gone:
+                return f"frames/{gone[0]} is missing ({len(gone)} listed frame file(s) in all)"
+        return None
 
     def _build_mesh_objects(self):
         """Problem, boundary conditions, contact candidates and integrator of the current mesh."""
@@ -382,6 +419,7 @@ class CuttingRun:
         acc, travel = self.c.force_acc, self.V * s.t
         self._last_force = (acc[0] / acc[2], acc[1] / acc[2])
         self.forces.log(s.t, travel, *self._last_force)
+        self.c.force_rows = self.forces.rows
         self.c.force_acc = [0.0, 0.0, 0.0]
         self.c.next_force = travel + self.scene.output.force_every_mm
 
@@ -521,7 +559,8 @@ class CuttingRun:
         counters.wall, counters.cpu_s = dict(self.c.wall), self.c.cpu_s
         checkpoint.write_checkpoint(self.out / "checkpoint.npz", p["state"], p["x0"], p["triangles"],
                                     p["segments"], counters, self.scheme, filter_state=p["filter_state"],
-                                    cadence_min_quality=p["cadence_min_quality"], predictor=p["predictor"])
+                                    cadence_min_quality=p["cadence_min_quality"], predictor=p["predictor"],
+                                    scene=self.scene.to_dict())
         if point is None and self.travel < self.travel_total * (1 - 1e-12):
             # a long run reports its progress: summary.json is rewritten at every checkpoint
             write_summary(self.out / "summary.json", metrics.summary(self, "running"))

@@ -215,7 +215,7 @@ class Scene:
     def material(self) -> JohnsonCook:
         """The Johnson–Cook parameters in core units (preset with the scene's overrides)."""
         m = self.material_section
-        base = {"AISI_4340": AISI_4340}[m.preset]
+        base = _preset(m.preset)
         over = {}
         direct = {"E_MPa": "E", "nu": "nu", "A_MPa": "A", "B_MPa": "B", "n": "n", "C": "C", "m": "m",
                   "eps_rate0_1_s": "eps_rate0", "T_melt_K": "T_melt", "T_room_K": "T_room",
@@ -247,6 +247,11 @@ class Scene:
         :func:`parse_scene` of it gives back an equal scene.
         """
         return toml_text(self.to_dict())
+
+
+def _preset(name: str) -> JohnsonCook:
+    """The material preset ``[material] preset`` names (the schema allows only these)."""
+    return {"AISI_4340": AISI_4340}[name]
 
 
 #: file section name → Scene field (``[tool]`` and ``[material]`` leave ``tool()``/``material()``)
@@ -306,6 +311,8 @@ def parse_scene(text: str, scheme: str | None = None) -> Scene:
     meaning is checked, as the command line's ``--scheme`` does: a scene is judged for the scheme
     it will run with (e.g. the explicit-only nodal pressure element in a file that says implicit).
     """
+    # a byte-order mark (editors on Windows write one) is not TOML; it says nothing: drop it
+    text = text.removeprefix("\ufeff")
     try:
         raw = tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:
@@ -325,6 +332,8 @@ def parse_scene(text: str, scheme: str | None = None) -> Scene:
         for key, spec in keys.items():
             if key in given:
                 data[section][key] = _check_value(section, key, spec, given[key])
+            elif (section, key) == ("scheme", "name") and scheme is not None:
+                data[section][key] = scheme          # given by the caller (--scheme): checked below
             elif spec.default is REQUIRED:
                 raise SceneError(f"missing required key [{section}] {key} ({spec.allowed()}: {spec.doc})")
             else:
@@ -356,6 +365,14 @@ def _validated(data: dict, source: str) -> Scene:
         raise SceneError("[cut] travel_mm must be smaller than [workpiece] length_mm")
     _check_name(data["scene"]["name"])
     scene = Scene._of(data, source)
+    m = data["material"]
+    if m["T_room_K"] is not None:
+        T_melt = m["T_melt_K"] if m["T_melt_K"] is not None else _preset(m["preset"]).T_melt
+        if m["T_room_K"] >= T_melt:
+            source = "" if m["T_melt_K"] is not None else f" (the {m['preset']} preset's)"
+            raise SceneError(f"[material] T_room_K = {m['T_room_K']!r} must be below T_melt_K = "
+                             f"{T_melt!r}{source}: the Johnson–Cook softening (T − T_room)/(T_melt "
+                             f"− T_room) needs T_room < T_melt")
     try:
         scene.material()
     except ValueError as err:
@@ -381,8 +398,12 @@ def load_scene(path: str | Path, scheme: str | None = None) -> Scene:
     path = Path(path)
     if path.is_dir():
         raise SceneError(f"scene file {path} is a directory, not a TOML file")
-    if not path.is_file():
+    if not path.exists():
         raise SceneError(f"scene file not found: {path}")
+    if not path.is_file():
+        # /dev/null, a FIFO, a socket: reading it would return nothing or block
+        raise SceneError(f"scene file {path} is not a regular file (a device, pipe or socket): "
+                         f"a scene is a TOML text file")
     try:
         text = path.read_text(encoding="utf-8")
     except UnicodeDecodeError as err:

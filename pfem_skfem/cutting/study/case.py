@@ -22,7 +22,8 @@ import shutil
 import time
 from pathlib import Path
 
-__all__ = ["adopt_case", "adopted_row", "case_state", "code_revision", "prepare_case", "run_case", "read_case"]
+__all__ = ["adopt_case", "adopted_row", "case_change", "case_state", "checked_case", "code_revision", "prepare_case",
+           "read_case", "reset_case", "run_case", "scene_sha256"]
 
 #: single-threaded workers: BLAS and numba would otherwise each start a thread per core and the
 #: cases of a study would fight over the cores they share
@@ -57,21 +58,112 @@ def read_case(case_dir: str | Path) -> dict:
         return {}
 
 
+def scene_sha256(scene, scheme: str) -> str:
+    """SHA-256 of a case's resolved model: every key of its scene (defaults filled in) and its
+    scheme, as canonical JSON. Recorded in ``case.json``; a key added to the schema later enters
+    the hash with its default, which is why a change is judged by :func:`case_change` on the
+    resolved scenes rather than by comparing hashes across versions."""
+    import hashlib
+
+    data = scene.to_dict()
+    data["scheme"]["name"] = scheme
+    return hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()
+
+
+def checked_case(case_dir: Path) -> dict:
+    """``case.json`` of an existing case folder, or :class:`~.file.StudyError` naming the case
+    (missing, unreadable, or not a case record); :func:`read_case` is the lenient reader."""
+    from .file import StudyError
+
+    path = case_dir / "case.json"
+    try:
+        meta = json.loads(path.read_text())
+        if not isinstance(meta, dict) or not isinstance(meta.get("scheme"), str):
+            raise ValueError("not a case record (no scheme)")
+        return meta
+    except FileNotFoundError:
+        raise StudyError(f"case {case_dir.name!r}: {path} is missing (the study stopped while "
+                         f"creating the case): start the study again from its file, or delete "
+                         f"the case folder") from None
+    except (OSError, ValueError, UnicodeDecodeError) as err:
+        raise StudyError(f"case {case_dir.name!r}: {path} is unreadable ({err}): repair it, or "
+                         f"delete the case folder to run the case again") from None
+
+
+def case_change(case_dir: str | Path, scene, scheme: str) -> str | None:
+    """What differs between the case already in ``case_dir`` and the case ``scene``/``scheme``
+    of the study file: None for a new or an unchanged case, else the changes ("[cut] travel_mm
+    0.03 → 0.04"). Judged on the resolved models (the folder's ``scene.toml`` read with today's
+    schema), so a key added to the schema later, holding its default, is no change. A case folder
+    whose ``case.json`` or ``scene.toml`` is unreadable is a :class:`~.file.StudyError`."""
+    from ..scene import SceneError, parse_scene
+    from .file import StudyError
+
+    case_dir = Path(case_dir)
+    if not case_dir.is_dir():
+        return None
+    meta = checked_case(case_dir)
+    try:
+        old = parse_scene((case_dir / "scene.toml").read_text(encoding="utf-8")).to_dict()
+    except (OSError, UnicodeDecodeError, SceneError) as err:
+        raise StudyError(f"case {case_dir.name!r}: its scene.toml is unreadable ({err}): repair "
+                         f"it, or delete the case folder to run the case again") from None
+    changes = [] if meta["scheme"] == scheme else [f"scheme {meta['scheme']} → {scheme}"]
+    new = scene.to_dict()
+    old["scheme"]["name"] = new["scheme"]["name"] = None     # the case's scheme is compared above
+    for section, keys in new.items():
+        for key, value in keys.items():
+            if old[section][key] != value:
+                changes.append(f"[{section}] {key} {old[section][key]!r} → {value!r}")
+    return "; ".join(changes) or None
+
+
+def reset_case(case_dir: str | Path) -> None:
+    """Remove what a case folder holds (its record, scene, log, adoption and run), under the
+    case's lock, so that :func:`prepare_case` makes it anew. Its ``run/`` is cleared as
+    ``overwrite`` clears a run folder: a run folder holding anything a run does not write is
+    refused (:class:`~pfem_skfem.cutting.run.RunFolderError`) and nothing is removed."""
+    from ..run import RunFolderError, RunFolderLock, foreign_entries, made_by_a_run
+
+    case_dir = Path(case_dir)
+    with RunFolderLock(case_dir, "study case"):
+        run = case_dir / "run"
+        if run.is_dir():
+            foreign = foreign_entries(run)
+            if foreign or not made_by_a_run(run):
+                raise RunFolderError(f"case {case_dir.name!r}: its run folder {run} holds files no "
+                                     f"run writes ({', '.join(foreign) or 'no run marker'}): not "
+                                     f"cleared; move them first")
+            with RunFolderLock(run, "run"):
+                for entry in run.iterdir():
+                    if entry.is_dir():
+                        for f in entry.iterdir():
+                            f.unlink()
+                        entry.rmdir()
+                    else:
+                        entry.unlink()
+            run.rmdir()
+        for name in ("case.json", "scene.toml", "log.txt", "adopted.json"):
+            (case_dir / name).unlink(missing_ok=True)
+
+
 def _write_case(case_dir: Path, data: dict) -> None:
     tmp = case_dir / "case.json.tmp"
     tmp.write_text(json.dumps(data, indent=1))
     tmp.replace(case_dir / "case.json")
 
 
-def prepare_case(case_dir: str | Path, name: str, scene_text: str, scheme: str, overrides: dict) -> None:
-    """Create a case folder (once): its scene, scheme and overrides. An existing case is left as it is."""
+def prepare_case(case_dir: str | Path, name: str, scene, scheme: str, overrides: dict) -> None:
+    """Create a case folder (once): its scene (a :class:`~pfem_skfem.cutting.scene.loader.Scene`),
+    scheme, overrides and the hash of its resolved model (:func:`scene_sha256`). An existing case
+    is left as it is (:func:`case_change` judges whether it is still the study file's)."""
     case_dir = Path(case_dir)
     if (case_dir / "case.json").is_file():
         return
     case_dir.mkdir(parents=True, exist_ok=True)
-    (case_dir / "scene.toml").write_text(scene_text)
+    (case_dir / "scene.toml").write_text(scene.to_toml())
     _write_case(case_dir, {"name": name, "scheme": scheme, "overrides": overrides, "cpu_s": 0.0,
-                           "failure": None})
+                           "failure": None, "scene_sha256": scene_sha256(scene, scheme)})
 
 
 def adopt_case(case_dir: str | Path, row: dict, source: str) -> None:

@@ -21,16 +21,26 @@ import os
 import sys
 from pathlib import Path
 
-from .case import THREAD_ENV, adopt_case, case_state, prepare_case, read_case, run_case
+from .case import (THREAD_ENV, adopt_case, case_change, case_state, checked_case, prepare_case,
+                   reset_case, run_case)
 from .file import Study, StudyError, load_study
 from .table import collect, estimate_case, read_table, write_tables
 
 __all__ = ["adopt_rows", "open_study", "plan", "run_study", "select_cases"]
 
 
-def open_study(source: str | Path, out: str | Path | None = None) -> tuple[Study, Path]:
+def open_study(source: str | Path, out: str | Path | None = None, *,
+               rerun_changed: bool = False, write: bool = True) -> tuple[Study, Path]:
     """The study and its folder, from a study file (folder ``out`` or ``runs/<name>``) or from a
-    study folder made before (its ``study.toml`` and case folders)."""
+    study folder made before (its ``study.toml`` and case folders).
+
+    A study file opened on a folder that holds cases of an earlier version of it: a case whose
+    resolved scene or scheme has changed (:func:`~.case.case_change`) is refused, with the list of
+    changed cases and what changed, unless ``rerun_changed``, which clears those cases (their
+    results go) to run them anew; ``study.toml`` is rewritten only once the cases agree. A case
+    folder whose ``case.json`` or ``scene.toml`` is unreadable is an error naming the case. With
+    ``write=False`` (``--dry-run``) nothing is created or changed: the study and its folder are
+    only read (a changed case is then reported, not refused)."""
     source = Path(source)
     if source.is_dir():
         if not (source / "study.toml").is_file():
@@ -44,24 +54,39 @@ def open_study(source: str | Path, out: str | Path | None = None) -> tuple[Study
     folder = Path(out) if out is not None else Path("runs") / study.name
     if folder.exists() and not folder.is_dir():
         raise StudyError(f"--out {str(folder)!r} is a file, not a folder")
+    changed = [(case, why) for case in study.cases
+               if (why := case_change(folder / "cases" / case.name, case.scene, case.scheme))]
+    if not write:
+        return study, folder
+    if changed and not rerun_changed:
+        listing = "; ".join(f"{case.name}: {why}" for case, why in changed[:5])
+        more = f"; and {len(changed) - 5} more" if len(changed) > 5 else ""
+        raise StudyError(f"{len(changed)} case(s) in {str(folder)!r} were made by another version of "
+                         f"the study file ({listing}{more}): their results are not this file's. Run "
+                         f"them anew with --rerun-changed (rerun_changed=True), or choose another --out")
     folder.mkdir(parents=True, exist_ok=True)
+    for case, _ in changed:
+        reset_case(folder / "cases" / case.name)
     (folder / "study.toml").write_text(study.text)
     for case in study.cases:
-        prepare_case(folder / "cases" / case.name, case.name, case.scene.to_toml(), case.scheme,
-                     case.overrides)
+        prepare_case(folder / "cases" / case.name, case.name, case.scene, case.scheme, case.overrides)
     return study, folder
 
 
 def _cases_from_folder(folder: Path):
-    from ..scene import parse_scene
+    from ..scene import SceneError, parse_scene
     from .file import Case
 
     cases = []
     for case_dir in sorted((folder / "cases").iterdir()) if (folder / "cases").is_dir() else []:
-        meta = read_case(case_dir)
-        if not meta:
+        if not case_dir.is_dir():
             continue
-        scene = parse_scene((case_dir / "scene.toml").read_text())
+        meta = checked_case(case_dir)        # a corrupt case is an error naming it, not a gap
+        try:
+            scene = parse_scene((case_dir / "scene.toml").read_text(encoding="utf-8"))
+        except (OSError, UnicodeDecodeError, SceneError) as err:
+            raise StudyError(f"case {case_dir.name!r}: its scene.toml is unreadable ({err}): "
+                             f"repair it, or delete the case folder") from None
         cases.append(Case(name=meta["name"], scene=scene, scheme=meta["scheme"],
                           overrides=meta.get("overrides", {})))
     if not cases:
@@ -137,7 +162,10 @@ def _start_client(scheduler: str | None, workers: int | None):
     from dask.distributed import Client, LocalCluster
 
     if scheduler:
-        return Client(scheduler), None
+        try:
+            return Client(scheduler, timeout="10s"), None
+        except (OSError, TimeoutError) as err:
+            raise OSError(f"cannot reach the dask scheduler at {scheduler!r}: {err}") from None
     # the workers inherit the environment: pin their threads before they start
     os.environ.update(THREAD_ENV)
     cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1,
@@ -200,6 +228,12 @@ def run_study(study: Study, folder: Path, *, scheduler: str | None = None, worke
             rows = collect(folder)
             write_tables(folder, rows)
         bar.close()
+    except KeyboardInterrupt:
+        # the workers are killed on the way out (their cases keep their last checkpoint): the
+        # cluster's shutdown warnings about it would bury the one line that says so
+        import logging
+        logging.getLogger("distributed").setLevel(logging.CRITICAL)
+        raise
     finally:
         client.close()
         if cluster is not None:
