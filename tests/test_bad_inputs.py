@@ -89,6 +89,17 @@ CASES = [
     ("speed", lambda t: ["check", S(t, cut={"speed_m_s": 1000.0})], 2, "[cut] speed_m_s = 1000.0 is out of range: must be a number > 0 and <= 300"),
     ("too-long", lambda t: ["run", "--scheme", "explicit", "--max-hours", "1e-6", "--out", str(t / "o")], 2, "above --max-hours 1e-06: use --scheme implicit"),
     ("max-hours", lambda t: ["run", "--max-hours", "0"], 2, "--max-hours must be > 0"),
+    ("cloud-coarser-than-depth", lambda t: ["run", S(t, workpiece={"length_mm": 2.0, "height_mm": 0.5},
+                                                     mesh={"spacing_fine_mm": 5.0, "spacing_coarse_mm": 5.0})], 2,
+     "[mesh] spacing_fine_mm = 5 leaves 0.02 particle spacings across [cut] depth_mm = 0.1: must be <= 0.1"),
+    ("implicit-step-too-long", lambda t: ["run", S(t, implicit={"steps_per_mm": 1e-6})], 2,
+     "[implicit] steps_per_mm = 1e-06 moves the tool 1e+08 h_min per step: must be >= 50"),
+    ("implicit-step-by-option", lambda t: ["check", S(t, scheme={"name": "explicit"}, implicit={"steps_per_mm": 10.0}),
+                                           "--scheme", "implicit"], 2, "moves the tool 10 h_min per step"),
+    ("near-zero-kelvin", lambda t: ["check", S(t, workpiece={"temperature_K": 1e-9})], 2,
+     "[workpiece] temperature_K = 1e-09 is out of range: must be a number >= 4"),
+    ("too-long-implicit", lambda t: ["run", S(t, implicit={"steps_per_mm": 1e12}), "--out", str(t / "o")], 2,
+     "the implicit run is estimated at"),
     ("huge-check", lambda t: ["check", S(t, workpiece={"length_mm": 1e6})], 4, "GB are available"),
     ("huge-run", lambda t: ["run", S(t, workpiece={"length_mm": 1e6}), "--out", str(t / "o")], 4, "make [workpiece] length_mm/height_mm or [cut] travel_mm smaller"),
     ("binary-scene", lambda t: ["check", binary_file(t)], 2, "is not UTF-8 text (byte 0x80 at offset 0)"),
@@ -225,3 +236,23 @@ def test_scheme_on_the_command_line_stands_for_a_missing_scheme_key(tmp_path, ca
     assert "missing required key [scheme] name" in capsys.readouterr().err
     assert cli.main(["check", str(path), "--scheme", "explicit"]) == 0
     assert load_scene(path, "explicit").scheme.name == "explicit"
+
+
+def test_the_input_battery_has_nothing_silent_and_no_traceback(tmp_path):
+    """validation/verification/input_battery.py: every key of the schema with a wrong type, a
+    non-finite or unknown value and a value out of range, malformed files and command lines. Each
+    bad case is refused naming what is wrong; the valid ones pass."""
+    from conftest import validation_script
+
+    battery = validation_script("input_battery")
+    cases = battery.cases()
+    assert len(cases) >= 400
+    outcomes = {}
+    for i, case in enumerate(cases):
+        folder = tmp_path / f"c{i}"
+        folder.mkdir()
+        outcome, code, message = battery.run_case(case, folder)
+        outcomes.setdefault(outcome, []).append(f"{case.name} (exit {code}): {message}")
+    assert set(outcomes) <= {"refused", "valid"}, {k: v[:5] for k, v in outcomes.items()
+                                                    if k not in ("refused", "valid")}
+    assert len(outcomes["valid"]) >= sum(c.valid is True for c in cases) >= 2   # CRLF, BOM

@@ -278,3 +278,54 @@ def test_sigterm_is_an_interrupt_with_a_resumable_checkpoint(tmp_path):
     assert (resumed["steps"], resumed["remeshes"]) == (straight["steps"], straight["remeshes"])
     np.testing.assert_array_equal(read_forces(out / "forces.csv")["Fc_N_per_mm"],
                                   read_forces(tmp_path / "straight" / "forces.csv")["Fc_N_per_mm"])
+
+
+def test_an_implicit_run_falls_back_to_the_explicit_scheme_and_agrees_with_it(tmp_path, monkeypatch):
+    """The paper's Sect. 8: where the implicit Newton fails (injected here from 0.01 mm of travel
+    on: every implicit step then raises the Newton failure), `[scheme] fallback = "explicit"`
+    goes on explicitly from the last good state on the same mesh. Without it the run stops; with
+    it the summary says where and why, and the steady F_c (window 0.018-0.03 mm, all explicit
+    but on the state the implicit third of the cut left) is within 2 % of a purely explicit run's."""
+    from pfem_skfem.integrators import ImplicitIntegrator, NumericalFailure
+
+    travel, fail_from = 0.03, 0.01
+    advance = ImplicitIntegrator.advance
+
+    def failing(self, s, h):
+        if 1000.0 * 10.0 * s.t > fail_from:          # 10 m/s: travel (mm) = 1e4 t (s)
+            raise NumericalFailure("Newton failed (injected)", kind="newton", step=s.step + 1,
+                                   time=s.t + h, last_good=s)
+        return advance(self, s, h)
+
+    monkeypatch.setattr(ImplicitIntegrator, "advance", failing)
+    with pytest.raises(RunFailure, match="injected"):
+        run_scene(coarse_scene("implicit", travel=travel), tmp_path / "stops", progress=False)
+    fell = run_scene(coarse_scene("implicit", travel=travel).replace(scheme={"fallback": "explicit"}),
+                     tmp_path / "falls", progress=False)
+    explicit = run_scene(coarse_scene("explicit", travel=travel), tmp_path / "explicit", progress=False)
+    assert fell["status"] == "completed" and fell["scheme"] == "explicit"
+    (change,) = fell["scheme_changes"]
+    assert (change["from"], change["to"]) == ("implicit", "explicit") and "injected" in change["why"]
+    assert change["at_travel_mm"] == pytest.approx(fail_from, abs=1.5e-3)   # within a rescue's reach
+    fc, fc_explicit = fell["steady"]["Fc_N_per_mm"], explicit["steady"]["Fc_N_per_mm"]
+    assert fc != fc_explicit                              # the implicit part left its trace
+    assert abs(fc / fc_explicit - 1.0) < 0.02, (fc, fc_explicit)
+
+
+def test_resume_can_switch_the_scheme_at_a_checkpoint(tmp_path):
+    """`resume RUN --scheme explicit` on an interrupted implicit run: it goes on explicitly from
+    the checkpoint, and the summary records the switch."""
+    out = tmp_path / "cut"
+    run = CuttingRun(coarse_scene("implicit", travel=0.012), out, progress=False)
+    run._frame()
+    run._checkpoint()
+    while run.travel < 0.005:
+        run.step()
+    run.close()
+    del run
+    assert main(["resume", str(out), "--scheme", "explicit", "--no-progress"]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "completed" and summary["scheme"] == "explicit"
+    (change,) = summary["scheme_changes"]
+    assert (change["from"], change["to"], change["why"]) == ("implicit", "explicit", "resume --scheme")
+    assert 0.0 < change["at_travel_mm"] <= 0.005       # at the checkpoint, not at the start

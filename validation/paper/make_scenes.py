@@ -48,6 +48,8 @@ name = "{scheme}"               # "explicit" (central difference) or "implicit" 
 formulation = "mixed"             # "mixed" (P1/P1 + PPP, locking-free) or "irreducible" (locks)
 assembly = "kernels"              # "kernels" (compiled, proven equal to the forms) or "forms" (every operator
                                   # through the scikit-fem forms: slow, for teaching and for checking the kernels)
+fallback = "none"                 # an implicit run that fails numerically: "none" (stop) or "explicit" (go on
+                                  # explicitly from its last good state on the same mesh; the paper's Sect. 8)
 
 [physics]
 thermal = true                    # solve the heat equation (staggered, isothermal split)

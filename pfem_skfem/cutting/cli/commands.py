@@ -69,6 +69,8 @@ def _parser() -> argparse.ArgumentParser:
     s = sub.add_parser("resume", help="continue an interrupted run from its checkpoint",
                        epilog=EPILOG, formatter_class=raw)
     s.add_argument("dir", help="output folder of the run")
+    s.add_argument("--scheme", choices=("explicit", "implicit"),
+                   help="go on with this scheme from the checkpoint (default: the run's own)")
     s.add_argument("--no-progress", action="store_true", help="no progress bar")
     c = sub.add_parser("check", help="validate a scene and estimate its cost, run nothing",
                        epilog=EPILOG, formatter_class=raw)
@@ -200,6 +202,9 @@ def _check(args) -> int:
         implicit = estimate(scene, "implicit")
         print(f"note: `pfem-skfem run` refuses an explicit run above --max-hours (default 24) "
               f"unless --force; the implicit scheme is estimated at {implicit.wall_s / 3600:.2g} h")
+    elif est.wall_s > 24 * 3600.0:
+        print("note: `pfem-skfem run` refuses a run above --max-hours (default 24) unless --force: "
+              "lower [implicit] steps_per_mm or coarsen the mesh")
     return 0
 
 
@@ -241,7 +246,7 @@ def _prepare_resume(args):
     """Validate the run folder and its checkpoint; return (out, start) with start() the run."""
     from ..run import checkpoint
     from ..run import resume_run
-    from ..scene import parse_scene
+    from ..scene import check_formulation, parse_scene
 
     out = Path(args.dir)
     if out.exists() and not out.is_dir():
@@ -256,6 +261,8 @@ def _prepare_resume(args):
     except (OSError, UnicodeDecodeError) as err:
         raise OutputError(f"the scene of the run, {out / 'scene.toml'}, is unreadable: {err}") from None
     scene = parse_scene(text)
+    if args.scheme is not None:
+        check_formulation(scene, args.scheme)     # what the other scheme lacks, before any work
     try:
         ck = checkpoint.read_checkpoint(ck_path)
         checkpoint.check_against_scene(ck, scene, ck_path)
@@ -265,7 +272,7 @@ def _prepare_resume(args):
     except Exception as err:  # noqa: BLE001 - np.load raises many kinds on a damaged file
         raise OutputError(f"checkpoint {ck_path} is unreadable ({type(err).__name__}: {err}): it is "
                           f"truncated, empty or not a checkpoint; start the run again") from None
-    return out, lambda: resume_run(out, progress=not args.no_progress)
+    return out, lambda: resume_run(out, progress=not args.no_progress, scheme=args.scheme)
 
 
 def _plot(args) -> int:

@@ -34,7 +34,7 @@ BASE_BYTES = 300e6
 
 
 class TooLong(SceneError):
-    """An explicit run is estimated above the allowed wall time (``--max-hours``)."""
+    """A run is estimated above the allowed wall time (``--max-hours``)."""
 
 
 class OutOfMemory(MemoryError):
@@ -136,13 +136,19 @@ def estimate(scene: Scene, scheme: str | None = None) -> Estimate:
 def preflight(scene: Scene, scheme: str | None = None, *, max_hours: float = 24.0,
               force: bool = False) -> Estimate:
     """The :func:`estimate` of a run, after refusing one that cannot be run here: raises
-    :class:`OutOfMemory`, or :class:`TooLong` for an explicit run estimated above ``max_hours``
-    (unless ``force``), suggesting the implicit scheme."""
+    :class:`OutOfMemory`, or :class:`TooLong` for a run estimated above ``max_hours`` (unless
+    ``force``): an explicit one is pointed to the implicit scheme, an implicit one to fewer
+    steps per mm or a coarser mesh."""
     check_formulation(scene, scheme or scene.scheme.name)
     est = estimate(scene, scheme)
-    if est.scheme == "explicit" and est.wall_s > 3600.0 * max_hours and not force:
-        implicit = estimate(scene, "implicit")
-        raise TooLong(f"the explicit run is estimated at {format_duration(est.wall_s)} ({est.steps} steps "
-                      f"of {est.dt_s:.3g} s), above --max-hours {max_hours:g}: use --scheme implicit "
-                      f"(about {format_duration(implicit.wall_s)}), or --force to run it anyway")
+    if est.wall_s > 3600.0 * max_hours and not force:
+        head = (f"the {est.scheme} run is estimated at {format_duration(est.wall_s)} ({est.steps} "
+                f"steps of {est.dt_s:.3g} s), above --max-hours {max_hours:g}")
+        if est.scheme == "explicit":
+            implicit = estimate(scene, "implicit")
+            raise TooLong(f"{head}: use --scheme implicit (about {format_duration(implicit.wall_s)}), "
+                          f"or --force to run it anyway")
+        raise TooLong(f"{head}: lower [implicit] steps_per_mm = {scene.implicit.steps_per_mm:g}, "
+                      f"make [mesh] spacing_*_mm or h_min_mm larger or [cut] travel_mm shorter, "
+                      f"or --force to run it anyway")
     return est

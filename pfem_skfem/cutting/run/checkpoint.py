@@ -81,6 +81,9 @@ class Counters:
     inertia_peak_internal_mJ: float = 0.0
     #: rows of forces.csv logged so far (None in checkpoints written before it was counted)
     force_rows: int | None = None
+    #: the run's changes of scheme: ``{"at_travel_mm", "at_step", "from", "to", "why"}`` each (an
+    #: implicit run's fallback to the explicit scheme, or a resume with another scheme)
+    scheme_changes: list = field(default_factory=list)
 
 
 def write_checkpoint(path: Path, state: State, x0: np.ndarray, triangles: np.ndarray,

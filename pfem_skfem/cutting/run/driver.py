@@ -326,7 +326,49 @@ class CuttingRun:
         """One step, and the cadences after it. A step that inverts an element or whose Newton
         fails on a mesh that has already aged is retried once on a fresh mesh of the last good
         state (a PFEM mesh is disposable: remeshing is the cure for a tangled one); a failure on a
-        fresh mesh stops the run."""
+        fresh mesh stops the run, unless an implicit run may fall back to the explicit scheme
+        (``[scheme] fallback``), which then goes on from the last good state."""
+        try:
+            self._advance_or_rescue()
+        except NumericalFailure as err:
+            if not self._may_fall_back(err):
+                raise
+            self.switch_scheme("explicit", f"fallback: {err}", state=err.last_good or self.state)
+            self._advance()
+        self._after_step()
+
+    #: failures a change of scheme cannot cure: a physical stop, or the state of the cut itself
+    _NO_FALLBACK = ("contact", "self_contact", "inertia", "remesh")
+
+    def _may_fall_back(self, err: NumericalFailure) -> bool:
+        return (self.scheme == "implicit" and self.scene.scheme.fallback == "explicit"
+                and err.kind not in self._NO_FALLBACK)
+
+    def switch_scheme(self, scheme: str, why: str, *, state: State | None = None) -> None:
+        """Go on with ``scheme`` from ``state`` (default: the current one) on the current mesh:
+        the integrator, its contact and step are built anew for the other scheme, nothing else
+        changes. Recorded in :attr:`Counters.scheme_changes` (the summary's ``scheme_changes``),
+        the checkpoint's scheme and the log."""
+        if scheme not in ("explicit", "implicit"):
+            raise ValueError(f"scheme must be 'explicit' or 'implicit', got {scheme!r}")
+        if scheme == self.scheme:
+            return
+        scene = self.scene.replace(scheme={"name": scheme})   # refuses what the scheme lacks
+        if state is not None:
+            self.state = state
+        log.warning("%s at %.4g mm of travel (step %d): %s -> %s", why, self.travel, self.c.step,
+                    self.scheme, scheme)
+        self.c.scheme_changes.append({"at_travel_mm": self.travel, "at_step": self.c.step,
+                                      "from": self.scheme, "to": scheme, "why": why})
+        self.scene, self.scheme = scene, scheme
+        self.setup = setup.RunSetup(scene)
+        self.contact = self.setup.contact
+        self._predictor = None
+        self._rescued = False
+        self._build_mesh_objects()
+
+    def _advance_or_rescue(self):
+        """:meth:`_advance`, retried once on a fresh mesh where the failure is a tangled mesh."""
         try:
             self._advance()
         except NumericalFailure as err:
@@ -345,7 +387,6 @@ class CuttingRun:
             self.remesh()
             self._rescued = True
             self._advance()
-        self._after_step()
 
     def _advance(self):
         """Advance the integrator by one step of its own (:meth:`_interval`; it may return

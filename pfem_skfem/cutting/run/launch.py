@@ -28,9 +28,12 @@ def run_scene(scene: Scene, out_dir: str | Path, *, scheme: str | None = None, p
     return CuttingRun(scene, out_dir, scheme=scheme, progress=progress, overwrite=overwrite).run()
 
 
-def resume_run(out_dir: str | Path, *, progress: bool = True) -> dict:
+def resume_run(out_dir: str | Path, *, progress: bool = True, scheme: str | None = None) -> dict:
     """Continue an interrupted (or failed) run from ``out_dir/checkpoint.npz`` with the scene it was
-    started with. A completed run is refused (:class:`RunFolderError`) and left unchanged."""
+    started with. A completed run is refused (:class:`RunFolderError`) and left unchanged.
+
+    ``scheme`` ("explicit" or "implicit") switches the run's scheme at the checkpoint (on its mesh,
+    from its state; recorded in the summary's ``scheme_changes``); default: the checkpoint's."""
     out = Path(out_dir)
     ck_path = out / "checkpoint.npz"
     if not ck_path.is_file():
@@ -56,6 +59,8 @@ def resume_run(out_dir: str | Path, *, progress: bool = True) -> dict:
                                  f"travel): nothing to resume, its results are unchanged")
         run = CuttingRun(scene, out, scheme=checkpoint.metadata(ck)["scheme"], progress=progress,
                          _resume=ck, _lock=lock)
+        if scheme is not None and scheme != run.scheme:
+            run.switch_scheme(scheme, "resume --scheme")
     except BaseException:
         lock.release()
         raise

@@ -102,6 +102,8 @@ def summary(run, status: str) -> dict:
         "time_step_s": run.integrator.step_size,
         "remeshes": c.remeshes,
         "rescue_remeshes": c.rescue_remeshes,
+        # the scheme above is the one the run ended with; these are its changes on the way
+        "scheme_changes": list(c.scheme_changes),
         "particles_start": c.particles_start,
         "particles_end": int(s.x.shape[0]),
         "elements_end": int(run.triangles.shape[0]),

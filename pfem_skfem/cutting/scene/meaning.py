@@ -21,6 +21,7 @@ def check_meaning(scene: "Scene") -> None:
     """Raise :class:`SceneError` (naming the key and what is allowed) for a scene that would run
     to an empty or null result."""
     check_formulation(scene, scene.scheme.name)
+    _check_depth_resolution(scene)
     _check_cadences(scene)
     _check_strength(scene, scene.material())
     _check_reach(scene)
@@ -41,6 +42,37 @@ def check_formulation(scene: "Scene", scheme: str) -> None:
         raise SceneError(f"[explicit] mass_scaling = {f!r} applies to the explicit scheme only: the "
                          f"implicit scheme must run with mass_scaling = 1 (its step is not limited "
                          f"by the mass)")
+    if scheme == "implicit":
+        advance = 1.0 / (scene.implicit.steps_per_mm * scene.mesh.h_min_mm)
+        if advance > MAX_IMPLICIT_ADVANCE_HMIN * (1 + 1e-12):
+            raise SceneError(
+                f"[implicit] steps_per_mm = {scene.implicit.steps_per_mm:g} moves the tool "
+                f"{advance:.3g} h_min per step: must be >= {1.0 / (MAX_IMPLICIT_ADVANCE_HMIN * scene.mesh.h_min_mm):g} "
+                f"(at most {MAX_IMPLICIT_ADVANCE_HMIN:g} h_min = {MAX_IMPLICIT_ADVANCE_HMIN * scene.mesh.h_min_mm:g} mm "
+                f"per step; validation/results/scene_bounds.md)")
+
+
+#: the implicit step's tool advance may be at most this many h_min. Measured on the reduced
+#: 10 m/s cut (validation/results/scene_bounds.md): up to 1 h_min per step F_c stays within 1 %,
+#: at 2 its Newton fails; the stability matrix's 1.25 h_min (100 steps/mm) gave F_c 1.5 % low
+#: and its 5 h_min (25 steps/mm) 12 % low while "completing" (validation/results/extremes.md)
+MAX_IMPLICIT_ADVANCE_HMIN = 2.0
+#: the initial cloud must hold at least this many particle spacings across the depth of cut.
+#: Measured on the reduced cut (validation/results/scene_bounds.md): F_c +0.1 % at 2 spacings,
+#: +5.7 % at 1, +13 % at 0.64, +40 % at 0.25 (the remeshing refines near the tool, but not the
+#: layer the chip is made of); between 1 and 2 a warning says so
+MIN_SPACINGS_ACROSS_DEPTH = 1.0
+
+
+def _check_depth_resolution(scene: "Scene") -> None:
+    """Refuse an initial cloud too coarse for its depth of cut (:data:`MIN_SPACINGS_ACROSS_DEPTH`)."""
+    d, h = scene.cut.depth_mm, scene.mesh.spacing_fine_mm
+    if d / h < MIN_SPACINGS_ACROSS_DEPTH * (1 - 1e-12):
+        raise SceneError(
+            f"[mesh] spacing_fine_mm = {h:g} leaves {d / h:.2g} particle spacings across [cut] "
+            f"depth_mm = {d:g}: must be <= {d / MIN_SPACINGS_ACROSS_DEPTH:g} (at least "
+            f"{MIN_SPACINGS_ACROSS_DEPTH:g} across the depth; the reduced cut's F_c is 5.7 % high at 1, "
+            f"13 % at 0.64, 40 % at 0.25: validation/results/scene_bounds.md)")
 
 
 def _check_cadences(scene: "Scene") -> None:
@@ -98,6 +130,23 @@ def scene_warnings(scene: "Scene") -> list[str]:
         out.append(f"[tool] radius_mm = {tl.radius_mm!r} >= [cut] depth_mm = {cut.depth_mm!r}: "
                    f"only the tip arc meets the workpiece, the rake face never touches the chip "
                    f"(a ploughing, not a cutting, case)")
+    across = scene.cut.depth_mm / scene.mesh.spacing_fine_mm
+    if across < 2.0:
+        out.append(f"[mesh] spacing_fine_mm = {scene.mesh.spacing_fine_mm:g} leaves {across:.2g} "
+                   f"particle spacings across [cut] depth_mm = {scene.cut.depth_mm:g}: below 2 the "
+                   f"forces come out high (F_c +5.7 % at 1 on the reduced cut: "
+                   f"validation/results/scene_bounds.md)")
+    if scene.scheme.name == "implicit":
+        advance = 1.0 / (scene.implicit.steps_per_mm * scene.mesh.h_min_mm)
+        if advance > 1.0:
+            out.append(f"[implicit] steps_per_mm = {scene.implicit.steps_per_mm:g} moves the tool "
+                       f"{advance:.3g} h_min per step: above 1 the Newton iterations grow and the "
+                       f"forces drift (validation/results/scene_bounds.md)")
+    T0, T_room = scene.workpiece.temperature_K, scene.material().T_room
+    if T0 < T_room:
+        out.append(f"[workpiece] temperature_K = {T0!r} is below T_room = {T_room!r} K: the "
+                   f"Johnson–Cook law is fitted from T_room up and is clamped there (the strength "
+                   f"of a cold workpiece is that at T_room)")
     ex = scene.explicit
     if ex.mass_scaling > 1.0 and scene.scheme.name == "explicit":
         out.append(f"[explicit] mass_scaling = {ex.mass_scaling:g}: the chip carries "

@@ -52,7 +52,9 @@ SCHEMA: dict[str, dict[str, Key]] = {
     "workpiece": {
         "length_mm": Key(float, 2.0, 0.0, None, lo_open=True, doc="workpiece length along x"),
         "height_mm": Key(float, 0.5, 0.0, None, lo_open=True, doc="workpiece height along y"),
-        "temperature_K": Key(float, 293.0, 0.0, None, lo_open=True, doc="initial temperature θ₀"),
+        # 4 K (liquid helium) is below any machining done; under T_room the Johnson–Cook law is
+        # clamped (θ* = 0: the strength at T_room), which scene_warnings says
+        "temperature_K": Key(float, 293.0, 4.0, None, doc="initial temperature θ₀"),
     },
     "material": {
         "preset": Key(str, "AISI_4340", choices=("AISI_4340",), doc="parameter set"),
@@ -139,6 +141,11 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "assembly": Key(str, "kernels", choices=("kernels", "forms"),
                         doc="per-step operators: compiled kernels, or the scikit-fem forms (slow; "
                             "for teaching and for checking the kernels)"),
+        # the paper's Sect. 8: a code with both schemes can go on explicitly where the implicit
+        # Newton does not converge; off by default, as the answer is then partly the other scheme's
+        "fallback": Key(str, "none", choices=("none", "explicit"),
+                        doc="an implicit run that fails numerically: stop ('none'), or go on from its "
+                            "last good state with the explicit scheme on the same mesh ('explicit')"),
     },
     "physics": {
         "thermal": Key(bool, True, doc="solve the heat equation (staggered)"),
@@ -153,6 +160,8 @@ SCHEMA: dict[str, dict[str, Key]] = {
                                              "(false: stop when it happens)"),
     },
     "mesh": {
+        # at most [cut] depth_mm: at least one spacing across the depth of cut (meaning.py,
+        # MIN_SPACINGS_ACROSS_DEPTH, measured in validation/results/scene_bounds.md)
         "spacing_fine_mm": Key(float, 0.025, 0.0, None, lo_open=True, doc="particle spacing in the cut layer"),
         "spacing_coarse_mm": Key(float, 0.1, 0.0, None, lo_open=True, doc="spacing at the bottom"),
         "fine_depth_mm": Key(float, 0.15, 0.0, None, lo_open=True,
@@ -213,6 +222,8 @@ SCHEMA: dict[str, dict[str, Key]] = {
                                               "energy (tool work less kinetic energy)"),
     },
     "implicit": {
+        # at least 1/(2 h_min): the tool moves at most 2 h_min per step (meaning.py,
+        # MAX_IMPLICIT_ADVANCE_HMIN, measured in validation/results/scene_bounds.md)
         "steps_per_mm": Key(float, 2500.0, 0.0, None, lo_open=True, doc="time steps per mm of travel"),
         # a loose tolerance changes the answer: 0.5 gave F_c 156 N instead of 180 N on the demo.
         # Over 0.05 mm of the demo, 1e-2, 1e-3 and 1e-4 give F_c 187.173, 187.172, 187.171 N at
