@@ -99,3 +99,18 @@ def coarse_scene(scheme, travel=TRAVEL, **sections):
     for section, values in sections.items():
         edits[section] = {**edits.get(section, {}), **values}
     return load_scene(demo_scene_path()).replace(**edits)
+
+
+def interrupted_run(folder, scene, until_mm: float = 0.005):
+    """``folder`` holding ``scene``'s run stopped at ``until_mm`` of travel, as a killed run leaves
+    it: its checkpoints (the start's and the regular ones before ``until_mm``), rows and frames
+    past the last one, no summary."""
+    from pfem_skfem.cutting import CuttingRun
+
+    run = CuttingRun(scene, folder, progress=False)
+    run._frame()
+    run._checkpoint()
+    while run.travel < until_mm:
+        run.step()
+    run.close()
+    return folder

@@ -14,24 +14,18 @@ import shutil
 import numpy as np
 import pytest
 
-from pfem_skfem.cutting import CuttingRun, RunFolderError, resume_run
+from pfem_skfem.cutting import RunFolderError, resume_run
 from pfem_skfem.cutting.cli import commands as cli
 from pfem_skfem.cutting.run.checkpoint import CheckpointError, _digest
 
-from conftest import coarse_scene
+from conftest import coarse_scene, interrupted_run
 
 TRAVEL = 0.008
 
 
 def _interrupted(folder, **sections):
     """A run of the coarse scene stopped past its first regular checkpoint (0.004 mm)."""
-    run = CuttingRun(coarse_scene("implicit", travel=TRAVEL, **sections), folder, progress=False)
-    run._frame()
-    run._checkpoint()
-    while run.travel < 0.005:
-        run.step()
-    run.close()
-    return folder
+    return interrupted_run(folder, coarse_scene("implicit", travel=TRAVEL, **sections))
 
 
 @pytest.fixture(scope="module")

@@ -15,7 +15,7 @@ from pfem_skfem.cutting import CuttingRun, RunFailure, main, resume_run, run_sce
 from pfem_skfem.cutting.run import driver as run_module
 from pfem_skfem.io import VTKSeries, read_forces
 
-from conftest import coarse_scene, validation_script
+from conftest import coarse_scene, interrupted_run, validation_script
 
 
 class _StepLog(CuttingRun):
@@ -315,14 +315,7 @@ def test_an_implicit_run_falls_back_to_the_explicit_scheme_and_agrees_with_it(tm
 def test_resume_can_switch_the_scheme_at_a_checkpoint(tmp_path):
     """`resume RUN --scheme explicit` on an interrupted implicit run: it goes on explicitly from
     the checkpoint, and the summary records the switch."""
-    out = tmp_path / "cut"
-    run = CuttingRun(coarse_scene("implicit", travel=0.012), out, progress=False)
-    run._frame()
-    run._checkpoint()
-    while run.travel < 0.005:
-        run.step()
-    run.close()
-    del run
+    out = interrupted_run(tmp_path / "cut", coarse_scene("implicit", travel=0.012))
     assert main(["resume", str(out), "--scheme", "explicit", "--no-progress"]) == 0
     summary = json.loads((out / "summary.json").read_text())
     assert summary["status"] == "completed" and summary["scheme"] == "explicit"

@@ -17,7 +17,8 @@ from typing import Mapping
 
 import numpy as np
 
-__all__ = ["atomic_write_bytes", "round_to_resolution", "run_metadata", "SUMMARY_UNITS", "write_summary"]
+__all__ = ["atomic_write_bytes", "read_text_input", "round_to_resolution", "run_metadata", "SUMMARY_UNITS",
+           "write_summary"]
 
 
 def _umask() -> int:
@@ -45,6 +46,40 @@ def atomic_write_bytes(path: Path, data: bytes) -> None:
         if os.path.exists(tmp):
             os.unlink(tmp)
         raise
+
+
+def read_text_input(path, what: str, error: type[Exception] = ValueError) -> str:
+    """The text of an input file the user names (a scene, a study), or ``error`` saying why not.
+
+    Refused: a missing path, a folder, anything that is not a regular file (``/dev/null``, a FIFO,
+    a socket: reading it would return nothing or block), text that is not UTF-8, NUL bytes. A
+    leading byte-order mark (written by some editors) is dropped.
+
+    Parameters
+    ----------
+    path : str or Path
+        The file.
+    what : str
+        What it is, for the messages ("scene", "study").
+    error : type
+        The exception to raise (the caller's: ``SceneError``, ``StudyError``).
+    """
+    path = Path(path)
+    if path.is_dir():
+        raise error(f"{what} file {path} is a directory, not a TOML file")
+    if not path.exists():
+        raise error(f"{what} file not found: {path}")
+    if not path.is_file():
+        raise error(f"{what} file {path} is not a regular file (a device, pipe or socket): a "
+                    f"{what} is a TOML text file")
+    try:
+        text = path.read_text(encoding="utf-8")
+    except UnicodeDecodeError as err:
+        raise error(f"{what} file {path} is not UTF-8 text (byte {err.object[err.start]:#04x} at "
+                    f"offset {err.start}): a {what} is a TOML text file") from None
+    if "\x00" in text:
+        raise error(f"{what} file {path} holds NUL bytes: a {what} is a TOML text file")
+    return text.removeprefix("\ufeff")
 
 
 def _jsonable(obj):

@@ -31,6 +31,7 @@ from pathlib import Path
 
 from ...material import AISI_4340, JohnsonCook
 from ...contact import Tool
+from ...io import read_text_input
 from .derived import Derived
 from .errors import SceneError
 from .meaning import check_meaning
@@ -395,23 +396,7 @@ def _check_name(name: str) -> None:
 
 def load_scene(path: str | Path, scheme: str | None = None) -> Scene:
     """Read and validate a scene file (UTF-8 TOML text), for ``scheme`` if given (:func:`parse_scene`)."""
-    path = Path(path)
-    if path.is_dir():
-        raise SceneError(f"scene file {path} is a directory, not a TOML file")
-    if not path.exists():
-        raise SceneError(f"scene file not found: {path}")
-    if not path.is_file():
-        # /dev/null, a FIFO, a socket: reading it would return nothing or block
-        raise SceneError(f"scene file {path} is not a regular file (a device, pipe or socket): "
-                         f"a scene is a TOML text file")
-    try:
-        text = path.read_text(encoding="utf-8")
-    except UnicodeDecodeError as err:
-        raise SceneError(f"scene file {path} is not UTF-8 text (byte {err.object[err.start]:#04x} at "
-                         f"offset {err.start}): a scene is a TOML text file") from None
-    if "\x00" in text:
-        raise SceneError(f"scene file {path} holds NUL bytes: a scene is a TOML text file")
-    return parse_scene(text, scheme)
+    return parse_scene(read_text_input(path, "scene", SceneError), scheme)
 
 
 def demo_scene_path() -> Path:

@@ -29,6 +29,7 @@ import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from ...io import read_text_input
 from ..scene import SCHEMA, Scene, SceneError, load_scene
 
 __all__ = ["Case", "Study", "StudyError", "load_study"]
@@ -168,15 +169,4 @@ def parse_study(text: str, base_dir: str | Path = ".") -> Study:
 def load_study(path: str | Path) -> Study:
     """Read and validate a study file (scene paths relative to the file)."""
     path = Path(path)
-    if not path.exists():
-        raise StudyError(f"study file {str(path)!r} not found")
-    if not path.is_file():
-        raise StudyError(f"study file {str(path)!r} is not a regular file (a folder, device or pipe)")
-    try:
-        text = path.read_text(encoding="utf-8")
-    except UnicodeDecodeError as err:
-        raise StudyError(f"study file {str(path)!r} is not UTF-8 text (byte {err.object[err.start]:#04x} "
-                         f"at offset {err.start}): a study is a TOML text file") from None
-    if "\x00" in text:
-        raise StudyError(f"study file {str(path)!r} holds NUL bytes: a study is a TOML text file")
-    return parse_study(text.removeprefix("\ufeff"), path.parent)
+    return parse_study(read_text_input(path, "study", StudyError), path.parent)
