@@ -330,3 +330,15 @@ def test_ctrl_c_stops_the_study_and_every_case_resumes(tmp_path):
     assert main(["study", str(path), "--out", str(out), "--workers", "1", "--no-progress"]) == 0
     assert case_state(case) == "done"
     assert read_forces(forces)["travel_mm"][-1] == pytest.approx(0.12)
+
+
+@pytest.mark.parametrize("content", [b"[cut\n", bytes(range(128, 256))], ids=["garbage", "binary"])
+def test_a_case_whose_scene_is_unreadable_is_an_error_naming_the_case(tmp_path, content, capsys):
+    path = _study_file(tmp_path, ONE.format(travel=0.006))
+    study, folder = open_study(path, tmp_path / "out")
+    name = study.cases[0].name
+    (folder / "cases" / name / "scene.toml").write_bytes(content)
+    for source in (path, folder):
+        assert main(["study", str(source), "--out", str(folder), "--no-progress"]) == 2
+        err = capsys.readouterr().err
+        assert f"case '{name}': its scene.toml is unreadable" in err and "Traceback" not in err
