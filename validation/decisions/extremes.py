@@ -489,12 +489,19 @@ NOTES: dict[str, str] = {
     "rake_-44": (
         "at -44° the chip rises above a quarter of the depth later than at 0°, hence the longer travel."),
     "steps_25_imp": (
-        "a step longer than the remesh cadence (25 and 100 steps/mm): Newton halves it and completes. The "
-        "forces move with the step: the accuracy knob, not a failure."),
+        "refused by the scene's bound of 2 h_min of tool advance per implicit step (5 h_min here): before "
+        "the bound it completed with F_c 158 N/mm, 12 % below the 179 N/mm of 250 steps/mm, a wrong "
+        "answer that passed the checks (validation/results/scene_bounds.md). 100 steps/mm (1.25 h_min) "
+        "is a step longer than the remesh cadence: Newton halves it and completes."),
+    "depth_2hmin": (
+        "refused by the scene's bound of at least one particle spacing across the depth of cut (0.64 "
+        "here): before the bound these cases completed \"sane\" by the matrix's loose checks, but at "
+        "this resolution the reduced cut's F_c is 13 % high (validation/results/scene_bounds.md)."),
     "newton_1it_imp": "a named failure by construction (one Newton iteration, no step cut).",
     "mesh_coarsest": (
-        "one particle spacing across the depth and h_min = 2R: sane by the checks, but compare its F_f "
-        "between the schemes in the table: not a usable mesh; no scene rule drawn from one case."),
+        "one particle spacing across the depth (the scene's lower bound, with a warning: F_c 5.7 % high "
+        "there on the reduced cut, validation/results/scene_bounds.md) and h_min = 2R: sane by the "
+        "checks, but compare its F_f between the schemes in the table: not a usable mesh."),
     "cfl_1_paper_exp": (
         "Eq. 69 alone at cfl 1 is above the global estimate of the stable step and completes sane over "
         "this travel; cfl > 1 is refused, so the matrix's cheap named failure is `newton_1it_imp`."),
