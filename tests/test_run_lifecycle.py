@@ -307,6 +307,11 @@ def test_an_implicit_run_falls_back_to_the_explicit_scheme_and_agrees_with_it(tm
     (change,) = fell["scheme_changes"]
     assert (change["from"], change["to"]) == ("implicit", "explicit") and "injected" in change["why"]
     assert change["at_travel_mm"] == pytest.approx(fail_from, abs=1.5e-3)   # within a rescue's reach
+    # the force log says it too: each row names the scheme that made it
+    log = read_forces(tmp_path / "falls" / "forces.csv")
+    before = log["travel_mm"] <= change["at_travel_mm"] * (1 + 1e-9)
+    assert set(log["scheme"][before]) == {"implicit"} and set(log["scheme"][~before]) == {"explicit"}
+    assert before.sum() >= 3 and (~before).sum() >= 3
     fc, fc_explicit = fell["steady"]["Fc_N_per_mm"], explicit["steady"]["Fc_N_per_mm"]
     assert fc != fc_explicit                              # the implicit part left its trace
     assert abs(fc / fc_explicit - 1.0) < 0.02, (fc, fc_explicit)

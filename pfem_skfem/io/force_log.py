@@ -15,10 +15,13 @@ import numpy as np
 from .files import atomic_write_bytes
 from .signal import LowPassFilter
 
-__all__ = ["FORCE_COLUMNS", "ForceLog", "read_forces"]
+__all__ = ["FORCE_COLUMNS", "SCHEME_COLUMN", "ForceLog", "read_forces"]
 
 FORCE_COLUMNS = ("time_s", "travel_mm", "Fc_N_per_mm", "Ff_N_per_mm", "Fc_filtered_N_per_mm",
                  "Ff_filtered_N_per_mm")
+#: the optional last column: the time integrator of the row ("explicit"/"implicit"), so that a
+#: run that changed scheme (a fallback, a resume with another scheme) says where in its own log
+SCHEME_COLUMN = "scheme"
 
 
 class ForceLog:
@@ -28,7 +31,7 @@ class ForceLog:
     ``Ff_N_per_mm`` (N per mm of thickness, from
     :func:`pfem_skfem.contact.tool_contact.tool_forces`), ``Fc_filtered_N_per_mm``,
     ``Ff_filtered_N_per_mm`` (the same through :class:`pfem_skfem.io.signal.LowPassFilter`, one sample per
-    call of :meth:`log`, paper Fig. 15).
+    call of :meth:`log`, paper Fig. 15), and with ``scheme`` the :data:`SCHEME_COLUMN`.
 
     The filter is specified either by ``cutoff`` (Hz) and ``fs`` (Hz), or by a ``wavelength`` of tool
     travel (mm) with the cutting ``speed`` (mm/s) and the sampling interval ``dt`` (s), see
@@ -59,13 +62,18 @@ class ForceLog:
         of restarting at steady state on the last filtered value (a kink of a few N).
     fmt : str
         printf format of the numbers (10 significant digits keep Δt ~ 1e-10 s resolvable at t ~ 1 s).
+    scheme : str, optional
+        Write the :data:`SCHEME_COLUMN` with this value (:attr:`scheme` may change it between
+        rows). A resumed file keeps the columns it has: one written without the column goes on
+        without it.
     """
 
     def __init__(self, path, *, cutoff=None, fs=None, wavelength=None, speed=None, dt=None,
                  order: int = 2, flush_every: int = 100, resume: bool = True,
                  truncate_after: float | None = None, fmt: str = "%.10g",
-                 filter_state: np.ndarray | None = None):
+                 filter_state: np.ndarray | None = None, scheme: str | None = None):
         self.path = Path(path)
+        self.scheme = scheme
         self.path.parent.mkdir(parents=True, exist_ok=True)
         if wavelength is not None:
             if speed is None or dt is None:
@@ -85,8 +93,10 @@ class ForceLog:
         self._pending = 0
 
         last = None
+        self._with_scheme = scheme is not None
         if resume and self.path.exists():
             lines = self._clean_lines(self.path.read_text())
+            self._with_scheme = lines[0].strip().endswith("," + SCHEME_COLUMN)
             if truncate_after is not None:
                 # times are printed to 10 significant digits, which can round a row at t_c up:
                 # compare with the same relative slack
@@ -95,9 +105,10 @@ class ForceLog:
             atomic_write_bytes(self.path, "".join(lines).encode())
             self.rows = len(lines) - 1
             if self.rows:
-                last = [float(v) for v in lines[-1].split(",")]
+                last = [float(v) for v in lines[-1].split(",")[:len(FORCE_COLUMNS)]]
         else:
-            atomic_write_bytes(self.path, (",".join(FORCE_COLUMNS) + "\n").encode())
+            columns = FORCE_COLUMNS + ((SCHEME_COLUMN,) if self._with_scheme else ())
+            atomic_write_bytes(self.path, (",".join(columns) + "\n").encode())
         if last is not None and self.filter is not None and filter_state is not None:
             self.filter.state = filter_state
         elif last is not None and self.filter is not None:
@@ -125,12 +136,14 @@ class ForceLog:
         """Header + complete data lines of an existing log (an interrupted write may leave a
         partial last line, without its newline or with a missing field)."""
         lines = text.splitlines(keepends=True)
-        if not lines or lines[0].strip() != ",".join(FORCE_COLUMNS):
+        plain = ",".join(FORCE_COLUMNS)
+        if not lines or lines[0].strip() not in (plain, plain + "," + SCHEME_COLUMN):
             raise ValueError(f"{text[:80]!r}... is not a ForceLog file (header "
-                             f"{','.join(FORCE_COLUMNS)!r} expected)")
+                             f"{plain!r}, optionally with ',{SCHEME_COLUMN}', expected)")
+        fields = len(lines[0].split(","))
         good = [lines[0]]
         for ln in lines[1:]:
-            if ln.endswith("\n") and len(ln.split(",")) == len(FORCE_COLUMNS):
+            if ln.endswith("\n") and len(ln.split(",")) == fields:
                 good.append(ln)
         return good
 
@@ -141,7 +154,8 @@ class ForceLog:
         else:
             fc_f, ff_f = Fc, Ff
         vals = (time, travel, Fc, Ff, fc_f, ff_f)
-        self._file.write(",".join(self.fmt % float(v) for v in vals) + "\n")
+        label = f",{self.scheme}" if self._with_scheme else ""
+        self._file.write(",".join(self.fmt % float(v) for v in vals) + label + "\n")
         self.rows += 1
         self._pending += 1
         if self._pending >= self.flush_every:
@@ -178,10 +192,17 @@ def read_forces(path) -> dict[str, np.ndarray]:
     Returns
     -------
     dict of str -> ndarray, shape (m,)
-        Keys :data:`FORCE_COLUMNS`; units in the names (s, mm, N/mm).
+        Keys :data:`FORCE_COLUMNS`; units in the names (s, mm, N/mm); and
+        :data:`SCHEME_COLUMN` (strings) when the log has it.
     """
     lines = ForceLog._clean_lines(Path(path).read_text())
+    with_scheme = lines[0].strip().endswith("," + SCHEME_COLUMN)
     if len(lines) == 1:
-        return {c: np.zeros(0) for c in FORCE_COLUMNS}
-    data = np.loadtxt(lines[1:], delimiter=",", ndmin=2)
-    return {c: data[:, k].copy() for k, c in enumerate(FORCE_COLUMNS)}
+        out = {c: np.zeros(0) for c in FORCE_COLUMNS}
+        return out | ({SCHEME_COLUMN: np.zeros(0, dtype=str)} if with_scheme else {})
+    n = len(FORCE_COLUMNS)
+    data = np.loadtxt(lines[1:], delimiter=",", ndmin=2, usecols=range(n))
+    out = {c: data[:, k].copy() for k, c in enumerate(FORCE_COLUMNS)}
+    if with_scheme:
+        out[SCHEME_COLUMN] = np.array([ln.rstrip("\r\n").rsplit(",", 1)[1] for ln in lines[1:]])
+    return out

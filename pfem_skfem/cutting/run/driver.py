@@ -174,7 +174,8 @@ class CuttingRun:
         self.forces = ForceLog(self.out / "forces.csv", speed=self.V, dt=every / self.V,
                                   wavelength=max(scene.output.filter_wavelength_mm, 2.5 * every),
                                   resume=resume, truncate_after=t_resume,
-                                  filter_state=None if _resume is None else _resume.get("filter_zi"))
+                                  filter_state=None if _resume is None else _resume.get("filter_zi"),
+                                  scheme=self.scheme)
 
     def _lost_outputs(self, t: float) -> str | None:
         """What of the force log and the frame series a resume appends to no longer holds what
@@ -361,6 +362,7 @@ class CuttingRun:
         self.c.scheme_changes.append({"at_travel_mm": self.travel, "at_step": self.c.step,
                                       "from": self.scheme, "to": scheme, "why": why})
         self.scene, self.scheme = scene, scheme
+        self.forces.scheme = scheme           # the force log's rows say which scheme made them
         self.setup = setup.RunSetup(scene)
         self.contact = self.setup.contact
         self._predictor = None
