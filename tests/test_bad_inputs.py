@@ -256,3 +256,22 @@ def test_the_input_battery_has_nothing_silent_and_no_traceback(tmp_path):
     assert set(outcomes) <= {"refused", "valid"}, {k: v[:5] for k, v in outcomes.items()
                                                     if k not in ("refused", "valid")}
     assert len(outcomes["valid"]) >= sum(c.valid is True for c in cases) >= 2   # CRLF, BOM
+
+
+def test_the_fault_battery_has_nothing_silent_and_no_traceback(tmp_path):
+    """The battery's faults in a run folder (each file of an interrupted tiny cut deleted,
+    truncated, overwritten with garbage or replaced by a folder, then resume or plot): each is
+    refused naming the file, or succeeds where the file is not needed."""
+    from conftest import validation_script
+
+    battery = validation_script("input_battery")
+    base = battery.interrupted_folder(tmp_path / "base")
+    outcomes = {}
+    for i, (command, file, fault) in enumerate(battery.fault_cases()):
+        folder = tmp_path / f"f{i}"
+        folder.mkdir()
+        outcome, code, message = battery.run_fault(base, command, file, fault, folder)
+        outcomes.setdefault(outcome, []).append(f"{command} {file} {fault} (exit {code}): {message}")
+    assert set(outcomes) == {"refused", "valid"}, {k: v[:5] for k, v in outcomes.items()
+                                                   if k not in ("refused", "valid")}
+    assert len(outcomes["refused"]) + len(outcomes["valid"]) == 64

@@ -105,7 +105,10 @@ class VTKSeries:
     # ------------------------------------------------------------------ pvd
     @staticmethod
     def _read_pvd(path: Path) -> list[Frame]:
-        root = ET.parse(path).getroot()
+        try:
+            root = ET.parse(path).getroot()
+        except ET.ParseError as err:      # a SyntaxError: say it is a damaged file instead
+            raise ValueError(f"{path} is not a ParaView collection (.pvd) file: {err}") from None
         coll = root.find("Collection")
         if root.tag != "VTKFile" or root.get("type") != "Collection" or coll is None:
             raise ValueError(f"{path} is not a ParaView collection (.pvd) file")

@@ -176,6 +176,77 @@ def cases() -> list[Case]:
     return out
 
 
+#: the files of a run folder a fault is injected into, and the faults
+FAULT_FILES = ("scene.toml", "checkpoint.npz", "forces.csv", "summary.json", "frames/frame.pvd",
+               "frames/frame_000000.vtu", ".pfem_skfem_run", ".pfem_skfem_lock")
+FAULTS = ("deleted", "truncated", "garbage", "a folder")
+#: (command, file) -> the faults after which the command is expected to succeed (the file is not
+#: needed, or is rewritten); every other fault must be refused naming the file
+FAULT_VALID = {
+    ("resume", "summary.json"): {"deleted", "truncated", "garbage"},
+    ("resume", "frames/frame_000000.vtu"): {"truncated", "garbage"},
+    ("resume", ".pfem_skfem_run"): set(FAULTS),
+    ("resume", ".pfem_skfem_lock"): {"deleted", "truncated", "garbage"},
+    ("plot", "checkpoint.npz"): set(FAULTS),
+    ("plot", "forces.csv"): set(),
+    ("plot", "summary.json"): set(FAULTS),
+    ("plot", "frames/frame_000000.vtu"): {"truncated", "garbage"},
+    ("plot", ".pfem_skfem_run"): set(FAULTS),
+    ("plot", ".pfem_skfem_lock"): {"deleted", "truncated", "garbage"},
+}
+
+
+def interrupted_folder(folder: Path) -> Path:
+    """A tiny demo cut (about 300 particles, 0.012 mm) stopped at 0.006 mm, as a kill leaves it."""
+    from pfem_skfem.cutting import CuttingRun, demo_scene_path, load_scene
+
+    scene = load_scene(demo_scene_path()).replace(
+        cut={"travel_mm": 0.012, "start_gap_mm": 0.0},
+        mesh={"spacing_fine_mm": 0.05, "spacing_coarse_mm": 0.2, "h_min_mm": 0.012},
+        output={"plots": False, "checkpoint_every_mm": 0.004, "frame_every_mm": 0.002,
+                "steady_window_mm": None})
+    run = CuttingRun(scene, folder, progress=False)
+    run._frame()
+    run._checkpoint()
+    while run.travel < 0.006:
+        run.step()
+    run.close()
+    return folder
+
+
+def _inject(path: Path, fault: str) -> None:
+    import shutil
+
+    if fault == "deleted":
+        path.unlink()
+    elif fault == "truncated":
+        data = path.read_bytes()
+        path.write_bytes(data[:len(data) // 2])
+    elif fault == "garbage":
+        path.write_bytes(b"\x00garbage\xff" * 16)
+    else:
+        path.unlink()
+        path.mkdir()
+
+
+def fault_cases() -> list[tuple[str, str, str]]:
+    return [(command, file, fault) for command in ("resume", "plot") for file in FAULT_FILES
+            for fault in FAULTS]
+
+
+def run_fault(base: Path, command: str, file: str, fault: str, folder: Path) -> tuple[str, int | None, str]:
+    """Copy of the interrupted run folder ``base`` with ``fault`` injected into ``file``, then
+    ``pfem-skfem <command>`` on it; classified as :func:`run_case` does."""
+    import shutil
+
+    run = shutil.copytree(base, folder / "run")
+    _inject(run / file, fault)
+    valid = fault in FAULT_VALID.get((command, file), set())
+    case = Case(f"{command} with {file} {fault}", [command, str(run)] + (["--no-progress"] if command == "resume" else []),
+                None, valid, (Path(file).name,))
+    return run_case(case, folder)
+
+
 def run_case(case: Case, folder: Path) -> tuple[str, int | None, str]:
     from pfem_skfem.cutting.cli import commands as cli
 
@@ -205,7 +276,9 @@ def run_case(case: Case, folder: Path) -> tuple[str, int | None, str]:
         return ("valid" if case.valid in (True, None) else "silent"), code, out.getvalue().strip()[:120]
     if case.valid is True:
         return "unclear", code, line        # a valid input refused
-    named = any(n in line for n in case.names)
+    if case.valid is False and not case.names:
+        return "refused", code, line
+    named = any(n in err.getvalue() for n in case.names)
     return ("refused" if named else "unclear"), code, line
 
 
@@ -223,11 +296,25 @@ def main(argv=None) -> int:
             folder.mkdir()
             outcome, code, message = run_case(case, folder)
             rows.append((case, outcome, code, message))
+    faults = []
+    if not args.quick:
+        with tempfile.TemporaryDirectory(prefix="pfem-faults-") as tmp:
+            base = interrupted_folder(Path(tmp) / "base")
+            for command, file, fault in tqdm(fault_cases(), unit="fault", disable=None):
+                folder = Path(tmp) / f"f{len(faults)}"
+                folder.mkdir()
+                faults.append((f"{command} with {file} {fault}",) + run_fault(base, command, file, fault, folder))
     counts = {o: sum(r[1] == o for r in rows) for o in OUTCOMES}
+    fault_counts = {o: sum(f[1] == o for f in faults) for o in OUTCOMES}
     print(f"{len(rows)} cases: " + ", ".join(f"{counts[o]} {o}" for o in OUTCOMES))
     for case, outcome, code, message in rows:
         if outcome in ("silent", "traceback", "unclear"):
             print(f"  {outcome}: {case.name} (exit {code}): {message}")
+    if faults:
+        print(f"{len(faults)} faults: " + ", ".join(f"{fault_counts[o]} {o}" for o in OUTCOMES))
+        for name, outcome, code, message in faults:
+            if outcome in ("silent", "traceback", "unclear"):
+                print(f"  {outcome}: {name} (exit {code}): {message}")
     if not args.quick:
         lines = ["# Bad-input battery (validation/verification/input_battery.py)", "",
                  f"{len(rows)} cases, each `pfem-skfem` in-process on the demo scene with one change: "
@@ -238,8 +325,17 @@ def main(argv=None) -> int:
         for case, outcome, code, message in rows:
             msg = message.replace("|", "\\|").replace("\n", " ")[:200]
             lines.append(f"| {case.name} | {outcome} | {code} | {msg} |")
+        lines += ["", "## Faults in a run folder", "",
+                  f"{len(faults)} faults: a copy of an interrupted tiny cut with one file of it deleted, "
+                  f"truncated to half, overwritten with garbage or replaced by a folder, then `resume` or "
+                  f"`plot`: " + ", ".join(f"**{fault_counts[o]} {o}**" for o in OUTCOMES) + ".", "",
+                  "| fault | outcome | exit | message (last line) |", "|---|---|---|---|"]
+        for name, outcome, code, message in faults:
+            msg = message.replace("|", "\\|").replace("\n", " ")[:200]
+            lines.append(f"| {name} | {outcome} | {code} | {msg} |")
         (RESULTS / "input_battery.md").write_text("\n".join(lines) + "\n")
-    return 0 if counts["silent"] == counts["traceback"] == 0 else 1
+    bad = counts["silent"] + counts["traceback"] + fault_counts["silent"] + fault_counts["traceback"]
+    return 0 if bad == 0 else 1
 
 
 if __name__ == "__main__":

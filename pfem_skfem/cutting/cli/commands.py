@@ -265,7 +265,7 @@ def _prepare_resume(args):
         check_formulation(scene, args.scheme)     # what the other scheme lacks, before any work
     try:
         ck = checkpoint.read_checkpoint(ck_path)
-        checkpoint.check_against_scene(ck, scene, ck_path)
+        checkpoint.check_against_scene(ck, scene, ck_path, scene_file=out / "scene.toml")
         checkpoint.restore(ck)
     except checkpoint.CheckpointError as err:   # refused by its cause
         raise OutputError(str(err)) from None
@@ -279,6 +279,7 @@ def _plot(args) -> int:
     run_dir = Path(args.dir)
     if not run_dir.is_dir():
         raise InputError(f"run folder not found: {run_dir}")
+    from ..run.checkpoint import CheckpointError
     try:
         from ..run import plot_run
     except ImportError:
@@ -287,6 +288,8 @@ def _plot(args) -> int:
         written = plot_run(run_dir, frame=args.frame)
     except FileNotFoundError as err:
         raise InputError(f"{run_dir} is not a complete run folder: {err}") from None
+    except CheckpointError as err:      # the folder's checkpoint is another scene's
+        raise OutputError(str(err)) from None
     except (ValueError, IndexError) as err:
         raise InputError(f"cannot plot {run_dir}: {err}") from None
     if written:

@@ -203,7 +203,8 @@ def _inconsistency(ck: dict) -> str | None:
 _FREE_KEYS = {("scene", "description"), ("scheme", "name"), ("output", "plots")}
 
 
-def check_against_scene(ck: dict, scene, path: Path | str = "checkpoint") -> None:
+def check_against_scene(ck: dict, scene, path: Path | str = "checkpoint", *,
+                        scene_file: Path | str = "the scene") -> None:
     """Refuse (:class:`CheckpointError`) a checkpoint that is not a state of ``scene``'s run.
 
     Its time must lie in the cut (0 ≤ t ≤ travel / V), and the resolved scene it was written with
@@ -231,8 +232,9 @@ def check_against_scene(ck: dict, scene, path: Path | str = "checkpoint") -> Non
                 changed.append(f"[{section}] {key} = {old!r} in the checkpoint, {value!r} in the scene")
     if changed:
         shown = "; ".join(changed[:4]) + (f"; and {len(changed) - 4} more" if len(changed) > 4 else "")
-        raise CheckpointError(f"checkpoint {path} is refused: it was written by another scene "
-                              f"({shown}); resume it with the scene it ran, or start a new run")
+        raise CheckpointError(f"checkpoint {path} is refused: it was written by another scene than "
+                              f"{scene_file} ({shown}); use it with the scene it ran (a damaged or "
+                              f"edited {Path(str(scene_file)).name} is not that scene), or start a new run")
 
 
 def _canonical(v):

@@ -45,7 +45,8 @@ from . import checkpoint
 from . import inertia_guard
 from . import metrics
 from . import setup
-from .folder import RunFolderError, RunFolderLock, lock_run_folder, prepare_run_folder, write_failure
+from .folder import (RunFolderError, RunFolderLock, lock_run_folder, lost_outputs, prepare_run_folder,
+                     write_failure)
 from .contact_checks import check_self_contact, check_tool_penetration
 from .remeshing import remesh_state
 from ..scene import Scene
@@ -157,7 +158,7 @@ class CuttingRun:
         self._seed_predictor()
         resume, t_resume = _resume is not None, None if _resume is None else self.state.t
         if resume:
-            problem = self._lost_outputs(t_resume)
+            problem = lost_outputs(self.out, self.c, t_resume)
             if problem:
                 raise RunFolderError(
                     f"cannot resume {str(self.out)!r}: {problem}. The files a resume appends to "
@@ -176,36 +177,6 @@ class CuttingRun:
                                   resume=resume, truncate_after=t_resume,
                                   filter_state=None if _resume is None else _resume.get("filter_zi"),
                                   scheme=self.scheme)
-
-    def _lost_outputs(self, t: float) -> str | None:
-        """What of the force log and the frame series a resume appends to no longer holds what
-        the checkpoint's counters say was written up to its time ``t`` (s); None: all there.
-        Checkpoints written before the counters held the row count check the frames only."""
-        forces = self.out / "forces.csv"
-        if self.c.force_rows is not None:
-            try:
-                rows = ForceLog.rows_until(forces, t)
-            except (OSError, ValueError):
-                rows = None
-            if rows is None:
-                return f"forces.csv is missing or unreadable (the run had logged {self.c.force_rows} rows)"
-            if rows != self.c.force_rows:
-                return (f"forces.csv holds {rows} rows up to the checkpoint's time, the run had "
-                        f"logged {self.c.force_rows}")
-        try:
-            frames = VTKSeries.listed(self.out / "frames", "frame", until=t)
-        except (OSError, ValueError) as err:
-            return f"frames/frame.pvd is unreadable ({err})"
-        if self.c.frames and frames is None:
-            return f"frames/frame.pvd is missing (the run had written {self.c.frames} frames)"
-        if frames is not None:
-            if len(frames) != self.c.frames:
-                return (f"frames/frame.pvd lists {len(frames)} frames up to the checkpoint's time, "
-                        f"the run had written {self.c.frames}")
-            gone = [f.file for f in frames if not (self.out / "frames" / f.file).is_file()]
-            if gone:
-                return f"frames/{gone[0]} is missing ({len(gone)} listed frame file(s) in all)"
-        return None
 
     def _build_mesh_objects(self):
         """Problem, boundary conditions, contact candidates and integrator of the current mesh."""

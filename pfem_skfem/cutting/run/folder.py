@@ -25,7 +25,8 @@ from datetime import datetime, timezone
 from pathlib import Path
 
 __all__ = ["FAILURE_KINDS", "FRAMES", "LOCK", "MARKER", "RUN_FILES", "RUN_OUTPUTS", "RunFolderError",
-           "RunFolderLock", "RunFolderUnwritable", "foreign_entries", "lock_run_folder", "made_by_a_run", "prepare_run_folder",
+           "RunFolderLock", "RunFolderUnwritable", "foreign_entries", "lock_run_folder", "lost_outputs", "made_by_a_run",
+           "prepare_run_folder",
            "read_failure", "write_failure"]
 
 #: marker file of a folder a run of this package made (JSON: package, version, date)
@@ -328,3 +329,38 @@ def read_failure(folder: str | Path) -> tuple[str, str] | None:
     if first.startswith("kind: ") and first[6:].strip() in FAILURE_KINDS:
         return first[6:].strip(), rest.strip()
     return "numerical", text.strip()
+
+
+def lost_outputs(folder: str | Path, counters, t: float, *, forces: bool = True) -> str | None:
+    """What of the force log (with ``forces``) and the frame series of the run folder ``folder``
+    no longer holds what the checkpoint's ``counters`` say was written up to its time ``t`` (s);
+    None: all there. Read only. Checkpoints written before the counters held the row count
+    check the frames only."""
+    from ...io import ForceLog, VTKSeries
+
+    folder = Path(folder)
+    rows_counted = getattr(counters, "force_rows", None)
+    if forces and rows_counted is not None:
+        try:
+            rows = ForceLog.rows_until(folder / "forces.csv", t)
+        except (OSError, ValueError):
+            rows = None
+        if rows is None:
+            return f"forces.csv is missing or unreadable (the run had logged {rows_counted} rows)"
+        if rows != rows_counted:
+            return (f"forces.csv holds {rows} rows up to the checkpoint's time, the run had "
+                    f"logged {rows_counted}")
+    try:
+        frames = VTKSeries.listed(folder / "frames", "frame", until=t)
+    except (OSError, ValueError) as err:
+        return f"frames/frame.pvd is unreadable ({err})"
+    if counters.frames and frames is None:
+        return f"frames/frame.pvd is missing (the run had written {counters.frames} frames)"
+    if frames is not None:
+        if len(frames) != counters.frames:
+            return (f"frames/frame.pvd lists {len(frames)} frames up to the checkpoint's time, "
+                    f"the run had written {counters.frames}")
+        gone = [f.file for f in frames if not (folder / "frames" / f.file).is_file()]
+        if gone:
+            return f"frames/{gone[0]} is missing ({len(gone)} listed frame file(s) in all)"
+    return None

@@ -43,7 +43,7 @@ def resume_run(out_dir: str | Path, *, progress: bool = True, scheme: str | None
     try:
         scene = parse_scene((out / "scene.toml").read_text())
         ck = checkpoint.read_checkpoint(ck_path)
-        checkpoint.check_against_scene(ck, scene, ck_path)
+        checkpoint.check_against_scene(ck, scene, ck_path, scene_file=out / "scene.toml")
         status = None
         try:
             status = json.loads((out / "summary.json").read_text()).get("status")

@@ -14,8 +14,9 @@ from pathlib import Path
 
 import numpy as np
 
-from ...io import plot_field_data, plot_forces
-from .folder import lock_run_folder
+from ...io import plot_field_data, plot_forces, read_text_input
+from . import checkpoint
+from .folder import RunFolderError, lock_run_folder, lost_outputs
 
 __all__ = ["frame_files", "plot_run", "read_frame"]
 
@@ -38,6 +39,22 @@ def read_frame(path) -> tuple[np.ndarray, np.ndarray, dict, dict, dict]:
     cell = {k: np.asarray(v[0]) for k, v in m.cell_data.items()}
     return (np.asarray(m.points)[:, :2], np.asarray(m.cells_dict["triangle"]),
             dict(m.point_data), cell, {k: np.asarray(v) for k, v in m.field_data.items()})
+
+
+def _check_against_checkpoint(run: Path, scene, forces: bool) -> None:
+    """What a plot draws must be the run's: where the run folder has a readable checkpoint, its
+    scene must be ``scene`` and its force log (with ``forces``) and frames must hold what it
+    counted (:func:`~.folder.lost_outputs`); a folder without one is drawn as it is."""
+    try:
+        ck = checkpoint.read_checkpoint(run / "checkpoint.npz")
+    except (checkpoint.CheckpointError, OSError):
+        return                       # a plot needs no checkpoint
+    checkpoint.check_against_scene(ck, scene, run / "checkpoint.npz", scene_file=run / "scene.toml")
+    _, _, _, _, counters, meta = checkpoint.restore(ck)
+    problem = lost_outputs(run, counters, meta["t"], forces=forces)
+    if problem:
+        raise RunFolderError(f"{problem}: the run's files were deleted or cut short since its "
+                             f"checkpoint")
 
 
 def plot_run(run_dir, frame: int | None = None, *, out_dir=None, forces: bool = True,
@@ -82,13 +99,14 @@ def plot_run(run_dir, frame: int | None = None, *, out_dir=None, forces: bool = 
 
 
 def _plot(run: Path, out: Path, frame, forces: bool, fields) -> dict:
-    from ..scene import parse_scene
+    from ..scene import SceneError, parse_scene
 
-    out.mkdir(parents=True, exist_ok=True)
     scene_file = run / "scene.toml"
     if not scene_file.is_file():
         raise FileNotFoundError(f"no scene.toml in {run}: not a run folder")
-    scene = parse_scene(scene_file.read_text())
+    scene = parse_scene(read_text_input(scene_file, "scene", SceneError))
+    _check_against_checkpoint(run, scene, forces)
+    out.mkdir(parents=True, exist_ok=True)
     listed = frame_files(run)
     if not listed:
         raise IndexError(f"{run} lists no frames")
