@@ -107,7 +107,7 @@ def test_a_checkpoint_of_another_scene_is_refused_naming_the_keys(tmp_path, inte
     folder = shutil.copytree(interrupted, tmp_path / "run")
     shutil.copy(other_scene / "checkpoint.npz", folder / "checkpoint.npz")
     before = _files(folder)
-    with pytest.raises(CheckpointError, match=r"another scene \(\[tool\] friction = 0\.3 in the checkpoint, "
+    with pytest.raises(CheckpointError, match=r"another scene than \S*scene\.toml \(\[tool\] friction = 0\.3 in the checkpoint, "
                                               r"0\.0 in the scene\)"):
         resume_run(folder, progress=False)
     assert cli.main(["resume", str(folder), "--no-progress"]) == 3
