@@ -71,8 +71,8 @@ def _check_depth_resolution(scene: "Scene") -> None:
         raise SceneError(
             f"[mesh] spacing_fine_mm = {h:g} leaves {d / h:.2g} particle spacings across [cut] "
             f"depth_mm = {d:g}: must be <= {d / MIN_SPACINGS_ACROSS_DEPTH:g} (at least "
-            f"{MIN_SPACINGS_ACROSS_DEPTH:g} across the depth; the reduced cut's F_c is 5.7 % high at 1, "
-            f"13 % at 0.64, 40 % at 0.25: validation/results/scene_bounds.md)")
+            f"{MIN_SPACINGS_ACROSS_DEPTH:g} across the depth: on coarser clouds the forces come out "
+            f"far too high; validation/results/scene_bounds.md)")
 
 
 def _check_cadences(scene: "Scene") -> None:
@@ -134,8 +134,7 @@ def scene_warnings(scene: "Scene") -> list[str]:
     if across < 2.0:
         out.append(f"[mesh] spacing_fine_mm = {scene.mesh.spacing_fine_mm:g} leaves {across:.2g} "
                    f"particle spacings across [cut] depth_mm = {scene.cut.depth_mm:g}: below 2 the "
-                   f"forces come out high (F_c +5.7 % at 1 on the reduced cut: "
-                   f"validation/results/scene_bounds.md)")
+                   f"forces come out high (validation/results/scene_bounds.md)")
     if scene.scheme.name == "implicit":
         advance = 1.0 / (scene.implicit.steps_per_mm * scene.mesh.h_min_mm)
         if advance > 1.0:
