@@ -496,11 +496,11 @@ NOTES: dict[str, str] = {
     "depth_2hmin": (
         "refused by the scene's bound of at least one particle spacing across the depth of cut (0.64 "
         "here): before the bound these cases completed \"sane\" by the matrix's loose checks, but at "
-        "this resolution the reduced cut's F_c is 13 % high (validation/results/scene_bounds.md)."),
+        "this resolution the reduced cut's F_c is 7 % high (validation/results/scene_bounds.md)."),
     "newton_1it_imp": "a named failure by construction (one Newton iteration, no step cut).",
     "mesh_coarsest": (
-        "one particle spacing across the depth (the scene's lower bound, with a warning: F_c 5.7 % high "
-        "there on the reduced cut, validation/results/scene_bounds.md) and h_min = 2R: sane by the "
+        "one particle spacing across the depth (the scene's lower bound, with a warning: F_c 3 % and "
+        "F_f 12 % high there on the reduced cut, validation/results/scene_bounds.md) and h_min = 2R: sane by the "
         "checks, but compare its F_f between the schemes in the table: not a usable mesh."),
     "cfl_1_paper_exp": (
         "Eq. 69 alone at cfl 1 is above the global estimate of the stable step and completes sane over "

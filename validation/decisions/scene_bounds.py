@@ -10,7 +10,8 @@ Two bounds refuse scenes that would "complete" with a meaningless answer (a 5 mm
 
 Each is swept on the reduced implicit 10 m/s cut (``common.reduced_scene``: depth 0.1 mm,
 spacing 0.025 mm, h_min 0.008 mm, 2500 steps/mm; 0.2 mm of travel with ``--quick``) and F_c, F_f
-are tabulated against the finest value of the sweep. A run that fails is a row too.
+are tabulated against the finest value of the sweep. A run that fails is a row too. The script
+lifts the two bounds for its own runs (they are what it measures).
 
 Usage::
 
@@ -48,12 +49,22 @@ def _row(travel, out, **kw):
         return {"failed": str(err)[:160]}
 
 
+def _lift_the_bounds():
+    """The sweeps go past the bounds they measure, which the scene itself enforces: lift them for
+    this process (the meaning checks read them at every call)."""
+    from pfem_skfem.cutting.scene import meaning
+
+    meaning.MIN_SPACINGS_ACROSS_DEPTH = 0.0
+    meaning.MAX_IMPLICIT_ADVANCE_HMIN = float("inf")
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--quick", action="store_true", help="0.2 mm of travel instead of 0.4")
     ap.add_argument("--out", default="runs/scene_bounds")
     args = ap.parse_args(argv)
     travel = 0.2 if args.quick else 0.4
+    _lift_the_bounds()
     sweeps = []
     for n in ACROSS:
         spacing = DEPTH_MM / n

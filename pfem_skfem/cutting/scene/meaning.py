@@ -53,14 +53,16 @@ def check_formulation(scene: "Scene", scheme: str) -> None:
 
 
 #: the implicit step's tool advance may be at most this many h_min. Measured on the reduced
-#: 10 m/s cut (validation/results/scene_bounds.md): up to 1 h_min per step F_c stays within 1 %,
-#: at 2 its Newton fails; the stability matrix's 1.25 h_min (100 steps/mm) gave F_c 1.5 % low
-#: and its 5 h_min (25 steps/mm) 12 % low while "completing" (validation/results/extremes.md)
+#: 10 m/s cut over 0.4 mm (``python validation/decisions/scene_bounds.py``): up to 1 h_min per
+#: step F_c stays within 0.5 % (F_f +7 % at 1 h_min, +2 % at 0.5), at 2 its Newton fails; the
+#: stability matrix's 5 h_min (25 steps/mm) "completed" with F_c 12 % low
+#: (validation/results/extremes.md). Above WARN_IMPLICIT_ADVANCE_HMIN a warning says so.
 MAX_IMPLICIT_ADVANCE_HMIN = 2.0
+WARN_IMPLICIT_ADVANCE_HMIN = 0.5
 #: the initial cloud must hold at least this many particle spacings across the depth of cut.
-#: Measured on the reduced cut (validation/results/scene_bounds.md): F_c +0.1 % at 2 spacings,
-#: +5.7 % at 1, +13 % at 0.64, +40 % at 0.25 (the remeshing refines near the tool, but not the
-#: layer the chip is made of); between 1 and 2 a warning says so
+#: Measured on the same cut: F_c -0.9 % at 2 spacings, +2.9 % at 1 (F_f +12 %), +7 % at 0.64,
+#: +11 % at 0.5, and at 0.25 the remeshing fails (the remeshing refines near the tool, but not the
+#: layer the chip is made of); below 2 a warning says so
 MIN_SPACINGS_ACROSS_DEPTH = 1.0
 
 
@@ -137,10 +139,10 @@ def scene_warnings(scene: "Scene") -> list[str]:
                    f"forces come out high (validation/results/scene_bounds.md)")
     if scene.scheme.name == "implicit":
         advance = 1.0 / (scene.implicit.steps_per_mm * scene.mesh.h_min_mm)
-        if advance > 1.0:
+        if advance > WARN_IMPLICIT_ADVANCE_HMIN:
             out.append(f"[implicit] steps_per_mm = {scene.implicit.steps_per_mm:g} moves the tool "
-                       f"{advance:.3g} h_min per step: above 1 the Newton iterations grow and the "
-                       f"forces drift (validation/results/scene_bounds.md)")
+                       f"{advance:.3g} h_min per step: above {WARN_IMPLICIT_ADVANCE_HMIN:g} the Newton "
+                       f"iterations grow and the feed force drifts (validation/results/scene_bounds.md)")
     T0, T_room = scene.workpiece.temperature_K, scene.material().T_room
     if T0 < T_room:
         out.append(f"[workpiece] temperature_K = {T0!r} is below T_room = {T_room!r} K: the "
