@@ -7,7 +7,7 @@ import pytest
 
 from pfem_skfem.cutting import demo_scene_path, load_scene
 from pfem_skfem.cutting.cli import commands as cli
-from pfem_skfem.cutting.scene import toml_text
+from pfem_skfem.cutting.scene import SceneError, toml_text
 
 DEMO = load_scene(demo_scene_path())
 
@@ -192,7 +192,8 @@ def test_plot_calls_plot_run(tmp_path, monkeypatch, capsys):
     """`pfem-skfem plot RUN --frame N` hands the folder and frame to cutting.run.plot_run."""
     calls = []
     monkeypatch.setattr("pfem_skfem.cutting.run.plot_run",
-                        lambda run_dir, frame=None: calls.append((run_dir, frame)) or [run_dir / "f.png"])
+                        lambda run_dir, frame=None: calls.append((run_dir, frame))
+                        or {"fields_png": run_dir / "f.png"})
     assert cli.main(["plot", str(tmp_path), "--frame", "3"]) == 0
     assert calls == [(tmp_path, 3)]
     assert str(tmp_path / "f.png") in capsys.readouterr().out
@@ -275,3 +276,34 @@ def test_the_fault_battery_has_nothing_silent_and_no_traceback(tmp_path):
     assert set(outcomes) == {"refused", "valid"}, {k: v[:5] for k, v in outcomes.items()
                                                    if k not in ("refused", "valid")}
     assert len(outcomes["refused"]) + len(outcomes["valid"]) == 64
+
+
+def test_a_misspelt_key_or_section_gets_a_suggestion(tmp_path, capsys):
+    text = DEMO.to_toml()
+    cases = [(text.replace("travel_mm =", "travle_mm =", 1), "unknown key [cut] travle_mm (did you mean 'travel_mm'?)"),
+             (text.replace("[mesh]", "[mesch]", 1), "unknown section [mesch] (did you mean 'mesh'?)"),
+             (text.replace("[cut]\n", "[cut]\nzzz = 1\n", 1), "unknown key [cut] zzz; allowed:")]
+    for i, (t, fragment) in enumerate(cases):
+        path = tmp_path / f"s{i}.toml"
+        path.write_text(t)
+        assert cli.main(["check", str(path)]) == 2
+        assert fragment in capsys.readouterr().err
+    with pytest.raises(SceneError, match=r"unknown key \[cut\] travle_mm \(did you mean 'travel_mm'\?\)"):
+        DEMO.replace(cut={"travle_mm": 0.05})
+
+
+def test_run_json_and_plot_print_one_json_object(tmp_path, capsys, monkeypatch):
+    """`run --json` prints only the summary's JSON (it parses); `plot` prints one JSON object with
+    paths as strings and the forces under the summary's names."""
+    import json
+    from conftest import coarse_scene
+
+    scene = tmp_path / "s.toml"
+    scene.write_text(coarse_scene("implicit", travel=0.004).to_toml())
+    out = tmp_path / "o"
+    assert cli.main(["run", str(scene), "--out", str(out), "--no-progress", "--json"]) == 0
+    brief = json.loads(capsys.readouterr().out)
+    assert brief["status"] == "completed" and brief["out"] == str(out)
+    assert cli.main(["plot", str(out)]) == 0
+    plotted = json.loads(capsys.readouterr().out)
+    assert plotted["fields_png"].endswith("fields.png") and set(plotted["steady"]) <= {"Fc_N_per_mm", "Ff_N_per_mm"}

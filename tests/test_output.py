@@ -345,7 +345,7 @@ def test_plot_run_redraws_a_saved_run(tmp_path):
         series.write(s, tri, travel=scene.speed * t, tool=tool0.position(t))
     out = replot.plot_run(tmp_path)
     assert out["frame"] == 2 and out["time_s"] == 1e-5 and out["travel_mm"] == pytest.approx(0.1)
-    assert out["steady"] == pytest.approx({"Fc": 180.0, "Ff": 50.0})
+    assert out["steady"] == pytest.approx({"Fc_N_per_mm": 180.0, "Ff_N_per_mm": 50.0})
     check_png(out["fields_png"])
     check_png(out["forces_png"])
     first = replot.plot_run(tmp_path, frame=0, out_dir=tmp_path / "f0", forces=False)

@@ -301,7 +301,7 @@ def test_replace_validates_the_edited_scene():
         demo.replace(physics={"thermal": 1})
     with pytest.raises(SceneError, match=r"unknown section \[cutt\]"):
         demo.replace(cutt={"travel_mm": 0.05})
-    with pytest.raises(SceneError, match=r"unknown key \[cut\] travel; allowed: depth_mm"):
+    with pytest.raises(SceneError, match=r"unknown key \[cut\] travel \(did you mean .travel_mm.\?\); allowed: depth_mm"):
         demo.replace(cut={"travel": 0.05})
     # cross-key rule: the fine layer must hold the cut
     with pytest.raises(SceneError, match=r"\[mesh\] fine_depth_mm = 0.05 must be >= \[cut\] depth_mm = 0.1"):

@@ -32,7 +32,9 @@ DESCRIPTION = """\
   pfem-skfem run [SCENE]     run a scene (without SCENE: the shipped demo, about a minute)
   pfem-skfem check SCENE     validate a scene and print its estimated steps, wall time, memory
   pfem-skfem resume DIR      continue an interrupted run from its checkpoint
-  pfem-skfem plot DIR        redraw the force and field plots of a saved run"""
+  pfem-skfem plot DIR        redraw the force and field plots of a saved run
+  pfem-skfem plan SCENE      predict each scheme's cost from seconds of calibration, recommend one
+  pfem-skfem study FILE      run a study file of cases on dask.distributed (resumable)"""
 
 EPILOG = "exit codes:\n" + "\n".join(f"  {code:<4} {text}" for code, text in EXIT_CODES.items())
 
@@ -63,15 +65,19 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--out", help="output folder (default: runs/<scene name>_<scheme>)")
     r.add_argument("--overwrite", action="store_true", help="clear an earlier run's folder first (only a run's own files; a folder holding anything else is refused)")
     r.add_argument("--max-hours", type=float, default=24.0, metavar="H",
-                   help="refuse an explicit run estimated above H hours of wall time (default 24)")
+                   help="refuse a run estimated above H hours of wall time (default 24)")
     r.add_argument("--force", action="store_true", help="run even above --max-hours")
     r.add_argument("--no-progress", action="store_true", help="no progress bar")
+    r.add_argument("--json", action="store_true",
+                   help="print only the summary's JSON on stdout (the output folder is in it)")
     s = sub.add_parser("resume", help="continue an interrupted run from its checkpoint",
                        epilog=EPILOG, formatter_class=raw)
     s.add_argument("dir", help="output folder of the run")
     s.add_argument("--scheme", choices=("explicit", "implicit"),
                    help="go on with this scheme from the checkpoint (default: the run's own)")
     s.add_argument("--no-progress", action="store_true", help="no progress bar")
+    s.add_argument("--json", action="store_true",
+                   help="print only the summary's JSON on stdout (the output folder is in it)")
     c = sub.add_parser("check", help="validate a scene and estimate its cost, run nothing",
                        epilog=EPILOG, formatter_class=raw)
     c.add_argument("scene", help="scene TOML file")
@@ -171,8 +177,12 @@ def main(argv: list[str] | None = None) -> int:
                          f"the last checkpoint is in {out}")
     steady = summary.get("steady", {})
     keys = ("status", "scheme", "steps", "remeshes", "particles_end", "travel_mm")
-    print(json.dumps({k: summary.get(k) for k in keys} | {"steady": steady}, indent=1))
-    print(f"outputs in {out}")
+    brief = {k: summary.get(k) for k in keys} | {"steady": steady, "out": str(out)}
+    if getattr(args, "json", False):
+        print(json.dumps(brief, indent=1))    # stdout parses as one JSON object
+    else:
+        print(json.dumps(brief, indent=1))
+        print(f"outputs in {out}")
     return 0
 
 
@@ -292,9 +302,8 @@ def _plot(args) -> int:
         raise OutputError(str(err)) from None
     except (ValueError, IndexError) as err:
         raise InputError(f"cannot plot {run_dir}: {err}") from None
-    if written:
-        items = written if isinstance(written, (list, tuple)) else [written]
-        print("\n".join(str(p) for p in items))
+    # one JSON object, paths as strings, forces under the summary's names
+    print(json.dumps({k: (str(v) if isinstance(v, Path) else v) for k, v in written.items()}, indent=1))
     return 0
 
 

@@ -78,7 +78,8 @@ def plot_run(run_dir, frame: int | None = None, *, out_dir=None, forces: bool = 
     -------
     dict
         ``frame`` (index), ``time_s``, ``travel_mm``, ``fields_png``, ``forces_png`` (or None),
-        ``steady`` (the window means of :func:`~pfem_skfem.io.plots.plot_forces`, N/mm).
+        ``steady`` (the window means of :func:`~pfem_skfem.io.plots.plot_forces`, N/mm, keyed
+        ``Fc_N_per_mm`` and ``Ff_N_per_mm`` as in ``summary.json``).
 
     Raises
     ------
@@ -126,7 +127,9 @@ def _plot(run: Path, out: Path, frame, forces: bool, fields) -> dict:
     forces_png, steady = None, {}
     if forces and (run / "forces.csv").is_file():
         forces_png = out / "forces.png"
-        steady = plot_forces(run / "forces.csv", forces_png, window=scene.steady_window,
-                             title=scene.name)
+        means = plot_forces(run / "forces.csv", forces_png, window=scene.steady_window,
+                            title=scene.name)
+        # under the names of the summary's steady block
+        steady = {f"{k}_N_per_mm": v for k, v in means.items()}
     return {"frame": index, "time_s": t, "travel_mm": travel, "fields_png": fields_png,
             "forces_png": forces_png, "steady": steady}

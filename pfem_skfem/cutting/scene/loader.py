@@ -98,7 +98,7 @@ class Scene:
     def section(self, name: str):
         """The section named as in the file (``"tool"``, ``"mesh"``, …)."""
         if name not in SCHEMA:
-            raise SceneError(f"unknown section [{name}]; allowed: {', '.join(SCHEMA)}")
+            raise SceneError(f"unknown section [{name}]{_did_you_mean(name, SCHEMA)}; allowed: {', '.join(SCHEMA)}")
         return getattr(self, _FIELD[name])
 
     def replace(self, **sections: Mapping) -> "Scene":
@@ -127,7 +127,7 @@ class Scene:
         data = self.to_dict()
         for name, edits in sections.items():
             if name not in SCHEMA:
-                raise SceneError(f"unknown section [{name}]; allowed: {', '.join(SCHEMA)}")
+                raise SceneError(f"unknown section [{name}]{_did_you_mean(name, SCHEMA)}; allowed: {', '.join(SCHEMA)}")
             if dataclasses.is_dataclass(edits):
                 edits = section_dict(edits)
             if not isinstance(edits, Mapping):
@@ -135,7 +135,8 @@ class Scene:
             for key, value in edits.items():
                 spec = SCHEMA[name].get(key)
                 if spec is None:
-                    raise SceneError(f"unknown key [{name}] {key}; allowed: {', '.join(SCHEMA[name])}")
+                    raise SceneError(f"unknown key [{name}] {key}{_did_you_mean(key, SCHEMA[name])}; "
+                                     f"allowed: {', '.join(SCHEMA[name])}")
                 if value is None and spec.default is None:
                     data[name][key] = None
                     continue
@@ -320,7 +321,8 @@ def parse_scene(text: str, scheme: str | None = None) -> Scene:
         raise SceneError(f"scene is not valid TOML: {err}") from None
     for section in raw:
         if section not in SCHEMA:
-            raise SceneError(f"unknown section [{section}]; allowed: {', '.join(SCHEMA)}")
+            raise SceneError(f"unknown section [{section}]{_did_you_mean(section, SCHEMA)}; "
+                             f"allowed: {', '.join(SCHEMA)}")
         if not isinstance(raw[section], dict):
             raise SceneError(f"[{section}] must be a table")
     data: dict = {}
@@ -328,7 +330,8 @@ def parse_scene(text: str, scheme: str | None = None) -> Scene:
         given = raw.get(section, {})
         for key in given:
             if key not in keys:
-                raise SceneError(f"unknown key [{section}] {key}; allowed: {', '.join(keys)}")
+                raise SceneError(f"unknown key [{section}] {key}{_did_you_mean(key, keys)}; "
+                                 f"allowed: {', '.join(keys)}")
         data[section] = {}
         for key, spec in keys.items():
             if key in given:
@@ -385,6 +388,14 @@ def _validated(data: dict, source: str) -> Scene:
 
 
 _SAFE_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]{0,63}")
+
+
+def _did_you_mean(name: str, known) -> str:
+    """`` (did you mean 'x'?)`` for the closest of ``known`` to a misspelt ``name`` (or ``""``)."""
+    import difflib
+
+    close = difflib.get_close_matches(name, list(known), n=1, cutoff=0.6)
+    return f" (did you mean {close[0]!r}?)" if close else ""
 
 
 def _check_name(name: str) -> None:
