@@ -89,12 +89,12 @@ def test_reduced_cut_outputs(reduced):
     assert np.all(np.diff(forces["time_s"]) > 0)
     frames = VTKSeries(run / "frames", name="frame")
     assert len(frames) >= 3 and np.all(np.diff(frames.times) > 0)
-    import meshio
-    last = meshio.read(run / "frames" / frames.frames[-1].file)
+    from pfem_skfem.io import read_frame
+    _, _, point_data, cell_data, _ = read_frame(run / "frames" / frames.frames[-1].file)
     for name in ("displacement", "velocity", "pressure", "temperature"):
-        assert name in last.point_data
+        assert name in point_data
     for name in ("von_mises", "eps_p", "eps_p_rate"):
-        assert name in last.cell_data
+        assert name in cell_data
 
 
 def test_reduced_cut_tool_work_is_dissipated_plastically(reduced):

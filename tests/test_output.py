@@ -64,28 +64,43 @@ def test_vtu_roundtrip_exact(tmp_path):
     s, tri = make_state()
     series = pio.VTKSeries(tmp_path)
     path = series.write(s, tri, travel=0.123, point_data={"flag": np.arange(len(s.x))})
-    m = meshio.read(path)
-    np.testing.assert_array_equal(m.points[:, :2], s.x)
-    np.testing.assert_array_equal(m.points[:, 2], 0.0)
-    np.testing.assert_array_equal(m.cells_dict["triangle"], tri)
+    points, triangles, pd_read, cd_read, fd = pio.read_frame(path)
+    np.testing.assert_array_equal(points, s.x)
+    np.testing.assert_array_equal(triangles, tri)
     pd, cd = pio.frame_fields(s, tri)
-    assert set(pd) | {"flag"} == set(m.point_data)
+    assert set(pd) | {"flag"} == set(pd_read) and set(cd) == set(cd_read)
     for k, v in pd.items():
-        np.testing.assert_array_equal(m.point_data[k], v)
-    np.testing.assert_array_equal(m.point_data["displacement"][:, :2], s.u)
-    np.testing.assert_array_equal(m.point_data["flag"], np.arange(len(s.x)))
+        np.testing.assert_array_equal(pd_read[k], v)
+    np.testing.assert_array_equal(pd_read["displacement"][:, :2], s.u)
+    np.testing.assert_array_equal(pd_read["flag"], np.arange(len(s.x)))
     for k, v in cd.items():
-        np.testing.assert_array_equal(m.cell_data[k][0], v)
-    np.testing.assert_array_equal(m.cell_data["stress_zz"][0], s.stress[:, 3])
-    np.testing.assert_array_equal(m.cell_data["J"][0], s.material.J)
-    assert m.field_data["time"][0] == s.t and m.field_data["TimeValue"][0] == s.t
-    assert m.field_data["travel"][0] == 0.123 and m.field_data["step"][0] == 7
-    # every field is documented with a unit, and the unit travels in the file's FieldData
+        np.testing.assert_array_equal(cd_read[k], v)
+    np.testing.assert_array_equal(cd_read["stress_zz"], s.stress[:, 3])
+    np.testing.assert_array_equal(cd_read["J"], s.material.J)
+    # the Abaqus-sign pressure is the opposite of ours, exactly
+    np.testing.assert_array_equal(pd_read["PRESS"], -s.p)
+    assert fd["time"][0] == s.t and fd["TimeValue"][0] == s.t
+    assert fd["travel"][0] == 0.123 and fd["step"][0] == 7
+    # in the file (what ParaView lists) every documented field carries its unit in its name; the
+    # FieldData holds only the frame's time, travel and step (no per-field unit arrays)
     assert set(pd) | set(cd) <= set(pio.FIELDS)
-    assert m.field_data["unit:temperature [K]"][0] == 0 and m.field_data["unit:J [-]"][0] == 1
-    assert m.field_data["unit:contact_force [N/mm]"][0] == 0
-    units = {k for k in m.field_data if k.startswith("unit:")}
-    assert units == {f"unit:{k} [{pio.FIELDS[k][1]}]" for k in pd | cd} | {"unit:flag [?]"}
+    m = meshio.read(path)
+    assert set(m.point_data) == {f"{k} [{pio.FIELDS[k][1]}]" for k in pd} | {"flag"}
+    assert set(m.cell_data) == {f"{k} [{pio.FIELDS[k][1]}]" for k in cd}
+    assert {"temperature [K]", "contact_force [N/mm]", "pressure [MPa]", "PRESS [MPa]"} <= set(m.point_data)
+    assert {"J [-]", "von_mises [MPa]", "eps_p_rate [1/s]"} <= set(m.cell_data)
+    assert set(m.field_data) == {"TimeValue", "time", "travel", "step"}
+    # ParaView's own reader sees the same names
+    pv = pytest.importorskip("pyvista")
+    grid = pv.read(path)
+    assert "temperature [K]" in grid.point_data and "von_mises [MPa]" in grid.cell_data
+
+
+def test_array_names_round_trip_for_every_field():
+    for name in pio.FIELDS:
+        assert pio.field_name(pio.vtk_array_name(name)) == name
+    # a caller's extra array, and one whose bracket is part of a foreign name, keep their names
+    assert pio.vtk_array_name("flag") == "flag" and pio.field_name("flag [x]") == "flag [x]"
 
 
 def test_tool_series_beside_the_frames(tmp_path):

@@ -13,7 +13,7 @@ import pytest
 
 from pfem_skfem.cutting import CuttingRun, RunFailure, main, resume_run, run_scene
 from pfem_skfem.cutting.run import driver as run_module
-from pfem_skfem.io import VTKSeries, read_forces
+from pfem_skfem.io import VTKSeries, read_forces, read_frame
 
 from conftest import coarse_scene, interrupted_run, validation_script
 
@@ -105,17 +105,17 @@ def test_summary_describes_the_last_frame(tmp_path, scheme):
     out = tmp_path / "cut"
     summary = run_scene(coarse_scene(scheme), out, progress=False)
     series = VTKSeries(out / "frames", name="frame")
-    frames = [meshio.read(out / "frames" / f.file) for f in series.frames]
-    last = frames[-1]
+    frames = [read_frame(out / "frames" / f.file) for f in series.frames]
+    points, tri, _, _, _ = frames[-1]
     assert series.times[-1] == summary["time_s"]
-    assert last.points.shape[0] == summary["particles_end"]
-    assert last.cells_dict["triangle"].shape[0] == summary["elements_end"]
-    for f in frames:
-        assert f.point_data["temperature"].max() <= summary["max_temperature_K"]
-        assert f.cell_data["von_mises"][0].max() <= summary["max_von_mises_MPa"]
-        assert f.cell_data["eps_p_rate"][0].max() <= summary["max_strain_rate_1_s"]
+    assert points.shape[0] == summary["particles_end"]
+    assert tri.shape[0] == summary["elements_end"]
+    for _, _, pd, cd, _ in frames:
+        assert pd["temperature"].max() <= summary["max_temperature_K"]
+        assert cd["von_mises"].max() <= summary["max_von_mises_MPa"]
+        assert cd["eps_p_rate"].max() <= summary["max_strain_rate_1_s"]
     ck = np.load(out / "checkpoint.npz")
-    np.testing.assert_array_equal(ck["x"], last.points[:, :2])
+    np.testing.assert_array_equal(ck["x"], points)
 
 
 def test_nodes_above_the_melt_temperature_are_reported(tmp_path, caplog):
@@ -126,7 +126,7 @@ def test_nodes_above_the_melt_temperature_are_reported(tmp_path, caplog):
     with caplog.at_level(logging.WARNING, logger="pfem_skfem.cutting.run.driver"):
         summary = run_scene(scene, out, progress=False)
     melt = summary["above_melting"]
-    counts = [(t, int((meshio.read(out / "frames" / f.file).point_data["temperature"] > 330.0).sum()))
+    counts = [(t, int((read_frame(out / "frames" / f.file)[2]["temperature"] > 330.0).sum()))
               for t, f in zip(VTKSeries(out / "frames", name="frame").times,
                               VTKSeries(out / "frames", name="frame").frames)]
     assert max(n for _, n in counts) > 0

@@ -9,7 +9,8 @@ name               where   unit    meaning
 displacement       point   mm      u, from the start of the run
 velocity           point   mm/s    v
 acceleration       point   mm/s²   a
-pressure           point   MPa     nodal pressure p (positive in tension; zeros if irreducible)
+pressure           point   MPa     nodal pressure p = tr σ / 3: positive in TENSION (zeros if irreducible)
+PRESS              point   MPa     −p: positive in compression, the sign of Abaqus' PRESS
 temperature        point   K       θ
 contact_force      point   N/mm    force of the tool on the workpiece node, per mm of thickness
 von_mises          cell    MPa     von Mises stress of the Cauchy stress (with σ_zz)
@@ -21,10 +22,13 @@ plastic_power      cell    MPa/s   plastic power σ_JC ė^p / J per unit current
 J                  cell    –       total volume ratio J
 =================  ======  ======  ==========================================================
 
-Frame-level values (``.vtu`` FieldData): ``TimeValue`` and ``time`` (s), ``travel`` (mm), ``step``,
-and the unit of every field (:func:`unit_field_data`): one array per field named
-``"unit:<name> [<unit>]"`` whose single value is 0 for a point field, 1 for a cell field (VTK's
-string arrays would say it more directly, but meshio cannot read them).
+In a ``.vtu`` file each array carries its unit in its name, ``"<name> [<unit>]"``
+(:func:`vtk_array_name`: ``temperature [K]``, ``eps_p [-]``), which is where ParaView shows it (the
+colouring menu, the colour bar's title, the spreadsheet's header); :func:`field_name` strips it
+again, and :func:`pfem_skfem.io.vtk.read_frame` returns the arrays under their plain names. Arrays
+not in the table (a caller's extra fields) keep their name.
+
+Frame-level values (``.vtu`` FieldData): ``TimeValue`` and ``time`` (s), ``travel`` (mm), ``step``.
 
 The tool is written beside the frames as its own series (``tool.pvd``, ``tool_<index>.vtu``: a
 closed polyline of :meth:`pfem_skfem.contact.tool.Tool.outline` at the frame's time, mm).
@@ -32,16 +36,20 @@ closed polyline of :meth:`pfem_skfem.contact.tool.Tool.outline` at the frame's t
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 
-__all__ = ["FIELDS", "FRAME_VALUES", "von_mises", "frame_fields", "unit_field_data", "vec3"]
+__all__ = ["FIELDS", "FRAME_VALUES", "field_name", "frame_fields", "von_mises", "vtk_array_name",
+           "vec3"]
 
 #: name -> (location, unit, label for plots); the table of the module docstring.
 FIELDS: dict[str, tuple[str, str, str]] = {
     "displacement": ("point", "mm", "displacement"),
     "velocity": ("point", "mm/s", "velocity"),
     "acceleration": ("point", "mm/s²", "acceleration"),
-    "pressure": ("point", "MPa", "pressure"),
+    "pressure": ("point", "MPa", "pressure (tension +)"),
+    "PRESS": ("point", "MPa", "PRESS (compression +)"),
     "temperature": ("point", "K", "temperature"),
     "contact_force": ("point", "N/mm", "contact force"),
     "von_mises": ("cell", "MPa", "von Mises stress"),
@@ -60,29 +68,31 @@ FIELDS: dict[str, tuple[str, str, str]] = {
 FRAME_VALUES: dict[str, str] = {"TimeValue": "s", "time": "s", "travel": "mm", "step": "-"}
 
 
-def unit_field_data(names=None) -> dict[str, np.ndarray]:
-    """FieldData entries that carry the unit of each field: ``"unit:<name> [<unit>]"`` -> [0 | 1].
-
-    Parameters
-    ----------
-    names : iterable of str, optional
-        Field names (default: every name of :data:`FIELDS`); names not in the table get unit ``?``.
-
-    Returns
-    -------
-    dict of str -> ndarray of int, shape (1,)
-        0 for a point field, 1 for a cell field.
+def vtk_array_name(name: str) -> str:
+    """The name of field ``name`` in a ``.vtu`` file: ``"<name> [<unit>]"`` for a field of
+    :data:`FIELDS`, ``name`` itself for any other array.
 
     Examples
     --------
-    >>> unit_field_data(["temperature", "eps_p"])
-    {'unit:temperature [K]': array([0]), 'unit:eps_p [-]': array([1])}
+    >>> vtk_array_name("temperature"), vtk_array_name("eps_p"), vtk_array_name("flag")
+    ('temperature [K]', 'eps_p [-]', 'flag')
     """
-    out = {}
-    for name in FIELDS if names is None else names:
-        loc, unit, _ = FIELDS.get(name, ("point", "?", name))
-        out[f"unit:{name} [{unit}]"] = np.array([0 if loc == "point" else 1])
-    return out
+    return f"{name} [{FIELDS[name][1]}]" if name in FIELDS else name
+
+
+_UNIT_SUFFIX = re.compile(r"^(?P<name>.+?) \[[^\[\]]*\]$")
+
+
+def field_name(array_name: str) -> str:
+    """The plain field name of a ``.vtu`` array name (the inverse of :func:`vtk_array_name`).
+
+    Examples
+    --------
+    >>> field_name("temperature [K]"), field_name("contact_force [N/mm]"), field_name("flag")
+    ('temperature', 'contact_force', 'flag')
+    """
+    m = _UNIT_SUFFIX.match(array_name)
+    return m.group("name") if m and m.group("name") in FIELDS else array_name
 
 
 def vec3(a: np.ndarray) -> np.ndarray:
@@ -142,6 +152,7 @@ def frame_fields(state, triangles) -> tuple[dict[str, np.ndarray], dict[str, np.
         "velocity": vec3(state.v),
         "acceleration": vec3(state.a),
         "pressure": np.asarray(state.p, dtype=float).reshape(n),
+        "PRESS": -np.asarray(state.p, dtype=float).reshape(n),
         "temperature": np.asarray(state.T, dtype=float).reshape(n),
         "contact_force": vec3(state.contact_force),
     }

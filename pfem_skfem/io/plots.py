@@ -285,10 +285,12 @@ def plot_field_data(points, triangles, point_data, cell_data, png_path,
 
 
 def _extremes(pan):
-    """Panel caption: the extreme that matters (both for a signed field)."""
+    """Panel caption: the extreme that matters (both for a signed field), of this frame only (the
+    summary's ``max_*`` values are over every frame of the run: the words say which)."""
     if pan["name"] in DIVERGING:
-        return f"{pan['label']}, min {pan['vmin']:.4g}, max {pan['vmax']:.4g} {pan['unit']}"
-    return f"{pan['label']}, max {pan['vmax']:.4g} {pan['unit']}"
+        return (f"{pan['label']}, frame min {pan['vmin']:.4g}, frame max {pan['vmax']:.4g} "
+                f"{pan['unit']}")
+    return f"{pan['label']}, frame max {pan['vmax']:.4g} {pan['unit']}"
 
 
 def _scale_length(width):

@@ -21,10 +21,10 @@ from typing import Mapping
 
 import numpy as np
 
-from .frame_fields import frame_fields, unit_field_data, vec3
+from .frame_fields import field_name, frame_fields, vec3, vtk_array_name
 from .files import atomic_write_bytes
 
-__all__ = ["Frame", "VTKSeries", "write_tool_vtu", "write_vtu"]
+__all__ = ["Frame", "VTKSeries", "read_frame", "write_tool_vtu", "write_vtu"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -174,7 +174,6 @@ class VTKSeries:
         file = f"{self.name}_{index:06d}.vtu"
         field = {"TimeValue": np.array([t]), "time": np.array([t]),
                  "travel": np.array([float(travel)]), "step": np.array([int(state.step)])}
-        field.update(unit_field_data(list(pd) + list(cd)))
         if tool is not None:
             # the tool first: a collection listing a frame always has its tool on disk
             tool_file = f"{self.tool_name}_{index:06d}.vtu"
@@ -201,7 +200,9 @@ def write_vtu(path, points, triangles, point_data, cell_data, field_data=None) -
 
     meshio (5.3) reads FieldData from ``.vtu`` but does not write it; it is inserted into the XML
     here as ASCII DataArrays (meshio, pyvista and ParaView read it back; ``TimeValue`` is the name
-    ParaView uses for the time of a single file).
+    ParaView uses for the time of a single file). Every field is written under
+    :func:`~pfem_skfem.io.frame_fields.vtk_array_name`, its name with its unit (``temperature
+    [K]``); :func:`read_frame` reads them back under their plain names.
 
     Parameters
     ----------
@@ -220,9 +221,38 @@ def write_vtu(path, points, triangles, point_data, cell_data, field_data=None) -
 
     path = Path(path)
     mesh = meshio.Mesh(vec3(points), [("triangle", np.asarray(triangles, dtype=np.int64))],
-                       point_data=dict(point_data),
-                       cell_data={k: [np.asarray(v)] for k, v in cell_data.items()})
+                       point_data={vtk_array_name(k): v for k, v in point_data.items()},
+                       cell_data={vtk_array_name(k): [np.asarray(v)] for k, v in cell_data.items()})
     atomic_write_bytes(path, _with_field_data(_meshio_bytes(path, mesh), field_data))
+
+
+def read_frame(path) -> tuple[np.ndarray, np.ndarray, dict, dict, dict]:
+    """Read a ``.vtu`` frame written by :func:`write_vtu`, its fields under their plain names.
+
+    Parameters
+    ----------
+    path : str or Path
+        A ``frame_*.vtu`` (or ``failure.vtu``) file.
+
+    Returns
+    -------
+    points : ndarray, shape (n, 2)
+        Node positions, mm.
+    triangles : ndarray, shape (nelem, 3)
+        Connectivity.
+    point_data, cell_data : dict of str -> ndarray
+        Fields by plain name (``"temperature"``, not ``"temperature [K]"``), in the units of
+        :data:`~pfem_skfem.io.frame_fields.FIELDS`; cell arrays are plain (nelem, ...) arrays.
+    field_data : dict of str -> ndarray
+        Frame-level values: ``time`` (s), ``travel`` (mm), ``step``.
+    """
+    import meshio
+
+    m = meshio.read(path)
+    cell = {field_name(k): np.asarray(v[0]) for k, v in m.cell_data.items()}
+    point = {field_name(k): np.asarray(v) for k, v in m.point_data.items()}
+    return (np.asarray(m.points)[:, :2], np.asarray(m.cells_dict["triangle"]), point, cell,
+            {k: np.asarray(v) for k, v in m.field_data.items()})
 
 
 def _meshio_bytes(path: Path, mesh) -> bytes:

@@ -56,7 +56,7 @@ def _leg_width(gaps: np.ndarray, max_hole: float) -> float:
 
 def diagnose(run_dir: str | Path) -> list[dict]:
     """One dict of diagnostics per frame of ``run_dir`` (see the module docstring)."""
-    import meshio
+    from pfem_skfem.io import read_frame
 
     from pfem_skfem.cutting import parse_scene
     from pfem_skfem.contact import Region
@@ -75,13 +75,11 @@ def diagnose(run_dir: str | Path) -> list[dict]:
         travel = V * t
         if travel <= 0.0:
             continue
-        m = meshio.read(run_dir / "frames" / Path(name).name)
-        x = m.points[:, :2]
-        tri = m.cells_dict["triangle"]
-        v = m.point_data["velocity"][:, :2]
-        cf = m.point_data["contact_force"][:, :2]
-        power_density = m.cell_data["plastic_power"][0]
-        sxx = m.cell_data["stress_xx"][0]
+        x, tri, point_data, cell_data, _ = read_frame(run_dir / "frames" / Path(name).name)
+        v = point_data["velocity"][:, :2]
+        cf = point_data["contact_force"][:, :2]
+        power_density = cell_data["plastic_power"]
+        sxx = cell_data["stress_xx"]
         e1, e2 = x[tri[:, 1]] - x[tri[:, 0]], x[tri[:, 2]] - x[tri[:, 0]]
         area = 0.5 * np.abs(e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0])
         centre = x[tri].mean(axis=1)

@@ -1,8 +1,8 @@
 """Redraw the plots of a saved run from its files: ``forces.png`` and ``fields.png`` of any frame.
 
-A run folder holds everything needed (:mod:`pfem_skfem.cutting.run.driver`): ``forces.csv``, the frames
-listed in ``frames/frame.pvd`` (read back with meshio), and ``scene.toml`` for the tool (its
-position at the frame's time), the depth of cut (the zoom) and the steady window. Nothing is
+A run folder holds everything needed (:mod:`pfem_skfem.cutting.run.driver`): ``forces.csv``, the
+frames listed in ``frames/frame.pvd`` (read back by :func:`pfem_skfem.io.read_frame`), and
+``scene.toml`` for the tool (its position at the frame's time), the depth of cut (the zoom) and the steady window. Nothing is
 re-run, so a plot can be redrawn while a long run goes on or after its plotting was skipped.
 Backs ``pfem-skfem plot RUN [--frame N]``.
 """
@@ -14,11 +14,11 @@ from pathlib import Path
 
 import numpy as np
 
-from ...io import plot_field_data, plot_forces, read_text_input
+from ...io import plot_field_data, plot_forces, read_frame, read_text_input
 from . import checkpoint
 from .folder import RunFolderError, lock_run_folder, lost_outputs
 
-__all__ = ["frame_files", "plot_run", "read_frame"]
+__all__ = ["frame_files", "plot_run"]
 
 
 def frame_files(run_dir) -> list[tuple[float, Path]]:
@@ -29,16 +29,6 @@ def frame_files(run_dir) -> list[tuple[float, Path]]:
     root = ET.parse(pvd).getroot()
     return [(float(d.get("timestep")), pvd.parent / d.get("file"))
             for d in root.find("Collection").iter("DataSet")]
-
-
-def read_frame(path) -> tuple[np.ndarray, np.ndarray, dict, dict, dict]:
-    """A saved ``.vtu`` frame: ``(points (n, 2) mm, triangles, point_data, cell_data, field_data)``."""
-    import meshio
-
-    m = meshio.read(path)
-    cell = {k: np.asarray(v[0]) for k, v in m.cell_data.items()}
-    return (np.asarray(m.points)[:, :2], np.asarray(m.cells_dict["triangle"]),
-            dict(m.point_data), cell, {k: np.asarray(v) for k, v in m.field_data.items()})
 
 
 def _check_against_checkpoint(run: Path, scene, forces: bool) -> None:
