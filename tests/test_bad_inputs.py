@@ -192,10 +192,11 @@ def test_plot_calls_plot_run(tmp_path, monkeypatch, capsys):
     """`pfem-skfem plot RUN --frame N` hands the folder and frame to cutting.run.plot_run."""
     calls = []
     monkeypatch.setattr("pfem_skfem.cutting.run.plot_run",
-                        lambda run_dir, frame=None: calls.append((run_dir, frame))
+                        lambda run_dir, frame=None, out_dir=None, replace=False:
+                        calls.append((run_dir, frame, out_dir, replace))
                         or {"fields_png": run_dir / "f.png"})
     assert cli.main(["plot", str(tmp_path), "--frame", "3"]) == 0
-    assert calls == [(tmp_path, 3)]
+    assert calls == [(tmp_path, 3, None, False)]
     assert str(tmp_path / "f.png") in capsys.readouterr().out
 
 
@@ -293,17 +294,43 @@ def test_a_misspelt_key_or_section_gets_a_suggestion(tmp_path, capsys):
 
 
 def test_run_json_and_plot_print_one_json_object(tmp_path, capsys, monkeypatch):
-    """`run --json` prints only the summary's JSON (it parses); `plot` prints one JSON object with
-    paths as strings and the forces under the summary's names."""
+    """`run --json` prints only the summary's JSON (it parses), `run` without it a few lines that
+    name the folder; `plot` prints one JSON object with paths as strings and the forces under the
+    summary's names, and draws beside the run's own plots unless told to replace them."""
     import json
     from conftest import coarse_scene
 
     scene = tmp_path / "s.toml"
-    scene.write_text(coarse_scene("implicit", travel=0.004).to_toml())
+    scene.write_text(coarse_scene("implicit", travel=0.004, output={"plots": True}).to_toml())
     out = tmp_path / "o"
     assert cli.main(["run", str(scene), "--out", str(out), "--no-progress", "--json"]) == 0
     brief = json.loads(capsys.readouterr().out)
     assert brief["status"] == "completed" and brief["out"] == str(out)
-    assert cli.main(["plot", str(out)]) == 0
+    own = {name: (out / name).read_bytes() for name in ("fields.png", "forces.png")}
+    assert cli.main(["plot", str(out), "--frame", "0"]) == 0
     plotted = json.loads(capsys.readouterr().out)
-    assert plotted["fields_png"].endswith("fields.png") and set(plotted["steady"]) <= {"Fc_N_per_mm", "Ff_N_per_mm"}
+    assert plotted["fields_png"] == str(out / "fields_frame000.png")
+    assert plotted["forces_png"] == str(out / "forces_replot.png")
+    assert set(plotted["steady"]) <= {"Fc_N_per_mm", "Ff_N_per_mm"}
+    assert {name: (out / name).read_bytes() for name in own} == own     # the run's own untouched
+    assert cli.main(["plot", str(out), "--out", str(tmp_path / "p")]) == 0
+    assert json.loads(capsys.readouterr().out)["fields_png"].startswith(str(tmp_path / "p"))
+    (out / "fields.png").write_bytes(b"stale")
+    assert cli.main(["plot", str(out), "--replace"]) == 0
+    assert json.loads(capsys.readouterr().out)["fields_png"] == str(out / "fields.png")
+    assert (out / "fields.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"       # redrawn in place
+    # a folder with redrawn plots is still the run's own: --overwrite clears it
+    assert cli.main(["run", str(scene), "--out", str(out), "--no-progress", "--overwrite"]) == 0
+    text = capsys.readouterr().out
+    assert text.startswith("completed: implicit run") and f"outputs in {out}" in text
+    assert not (out / "fields_frame000.png").exists()
+
+
+def test_study_help_lists_its_exit_codes(capsys):
+    from pfem_skfem.cutting.cli.study import STUDY_EXIT_CODES
+
+    assert cli.main(["study", "--help"]) == 0
+    text = capsys.readouterr().out
+    assert "exit codes:" in text
+    for code, meaning in STUDY_EXIT_CODES.items():
+        assert f"  {code:<4} {meaning[:30]}" in text

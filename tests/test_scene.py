@@ -380,3 +380,40 @@ def test_derived_values_of_the_demo():
     assert e.derived.kappa_floor == pytest.approx(50.0 * 200500.0 * 0.005)           # 50125 N/mm
     assert e.derived.contact_margin == pytest.approx(0.019)
     assert e.derived.implicit_dt == pytest.approx(1e-7) and e.derived.speed == 2000.0
+
+
+def test_every_problem_of_a_scene_is_reported_at_once(tmp_path, capsys):
+    """Three independent mistakes in one file (a misspelt key, a value out of range, a wrong type)
+    are all named in one refusal, each as its one-problem message; the rules between keys follow
+    once every value is valid, again all at once."""
+    from pfem_skfem.cutting import demo_scene_path, main, parse_scene
+    from pfem_skfem.cutting.scene import SceneError
+
+    text = demo_scene_path().read_text()
+    bad = (text.replace("[cut]\n", "[cut]\ntravle_mm = 0.1\n", 1)
+               .replace("[material]\n", "[material]\nT_room_K = -5.0\n", 1)
+               .replace("plots = true", "plots = 3", 1))
+    with pytest.raises(SceneError) as err:
+        parse_scene(bad)
+    problems = err.value.problems
+    assert len(problems) == 3
+    assert str(err.value).startswith("3 problems in the scene:")
+    assert any("unknown key [cut] travle_mm (did you mean 'travel_mm'?)" in p for p in problems)
+    assert any(p.startswith("[material] T_room_K = -5.0 is out of range") for p in problems)
+    assert any(p.startswith("[output] plots must be") for p in problems)
+    # each alone gives exactly its own line, as before
+    for fragment, alone in (("travle_mm", bad.replace("T_room_K = -5.0\n", "").replace("plots = 3", "plots = true")),):
+        with pytest.raises(SceneError) as one:
+            parse_scene(alone)
+        assert one.value.problems == [p for p in problems if fragment in p]
+    # the cross-key rules: two broken at once
+    cross = (text.replace("h_min_mm = 0.01 ", "h_min_mm = 0.05 ", 1)
+                 .replace("spacing_coarse_mm = 0.2 ", "spacing_coarse_mm = 0.02 ", 1))
+    with pytest.raises(SceneError) as err:
+        parse_scene(cross)
+    assert len(err.value.problems) == 2
+    assert {p.split(" ")[1] for p in err.value.problems} == {"spacing_coarse_mm", "h_min_mm"}
+    path = tmp_path / "bad.toml"
+    path.write_text(bad)
+    assert main(["check", str(path)]) == 2
+    assert "3 problems in the scene:" in capsys.readouterr().err

@@ -86,6 +86,10 @@ def _parser() -> argparse.ArgumentParser:
                        formatter_class=raw)
     g.add_argument("dir", metavar="RUN", help="output folder of the run")
     g.add_argument("--frame", type=int, metavar="N", help="frame to draw (default: the last)")
+    g.add_argument("--out", metavar="DIR", help="folder of the plots (default: the run folder)")
+    g.add_argument("--replace", action="store_true",
+                   help="write fields.png and forces.png, replacing the run's own (default: "
+                        "fields_frame<N>.png and forces_replot.png beside them)")
     n = sub.add_parser("plan", help="predict the cost of each scheme from seconds of calibration",
                        epilog=EPILOG, formatter_class=raw)
     n.add_argument("scene", help="scene file")
@@ -181,9 +185,24 @@ def main(argv: list[str] | None = None) -> int:
     if getattr(args, "json", False):
         print(json.dumps(brief, indent=1))    # stdout parses as one JSON object
     else:
-        print(json.dumps(brief, indent=1))
-        print(f"outputs in {out}")
+        print(_describe_run(brief))
     return 0
+
+
+def _describe_run(brief: dict) -> str:
+    """A finished run in a few lines (``--json`` prints the same as JSON)."""
+    steady = brief["steady"] or {}
+
+    def force(key):
+        value = steady.get(key)
+        return "not reached" if value is None else f"{value:.4g} N/mm"
+    forces = (f"steady window mean: F_c {force('Fc_N_per_mm')}, F_f {force('Ff_N_per_mm')}")
+    travel = brief.get("travel_mm")
+    travel = "?" if travel is None else f"{travel:g}"
+    return (f"{brief.get('status')}: {brief.get('scheme')} run, {travel} mm of travel in "
+            f"{brief.get('steps')} steps, {brief.get('remeshes')} remeshes, "
+            f"{brief.get('particles_end')} particles at the end\n{forces}\noutputs in "
+            f"{brief['out']}")
 
 
 def _error(code: int, message: str) -> int:
@@ -295,7 +314,7 @@ def _plot(args) -> int:
     except ImportError:
         raise InputError("this version of pfem_skfem has no pfem_skfem.cutting.run.replot.plot_run") from None
     try:
-        written = plot_run(run_dir, frame=args.frame)
+        written = plot_run(run_dir, frame=args.frame, out_dir=args.out, replace=args.replace)
     except FileNotFoundError as err:
         raise InputError(f"{run_dir} is not a complete run folder: {err}") from None
     except CheckpointError as err:      # the folder's checkpoint is another scene's

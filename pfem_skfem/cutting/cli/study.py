@@ -5,7 +5,16 @@ from __future__ import annotations
 import argparse
 import sys
 
-__all__ = ["add_parser", "command"]
+__all__ = ["add_parser", "command", "STUDY_EXIT_CODES"]
+
+#: exit code → meaning of ``pfem-skfem study``, as its ``--help`` lists them
+STUDY_EXIT_CODES = {
+    0: "every selected case is done (or --dry-run)",
+    1: "one or more cases failed (each records its cause; --retry-failed runs them again)",
+    2: "invalid input: a study file, option or case folder refused before any work",
+    3: "I/O error: a study folder that cannot be written, an unreachable scheduler",
+    130: "interrupted (each unfinished case keeps its checkpoint; the same command resumes)",
+}
 
 
 def add_parser(sub) -> argparse.ArgumentParser:
@@ -14,7 +23,10 @@ def add_parser(sub) -> argparse.ArgumentParser:
         "study", help="run a study file of cases on dask.distributed (resumable)",
         description="Run every case of a study (scene x scheme x overrides), each in its own run "
                     "folder under the study folder, as tasks of dask.distributed; a done case is "
-                    "skipped, an interrupted one resumes, a failed one is recorded with its cause.")
+                    "skipped, an interrupted one resumes, a failed one is recorded with its cause.",
+        epilog="exit codes:\n" + "\n".join(f"  {code:<4} {text}"
+                                            for code, text in STUDY_EXIT_CODES.items()),
+        formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("study", help="study TOML file, or a study folder made before (resumes it)")
     p.add_argument("--out", help="study folder (default: runs/<study name>)")
     p.add_argument("--scheduler", help="address of a running dask scheduler (default: a LocalCluster)")

@@ -45,6 +45,8 @@ FAILURE_KINDS = ("numerical", "unexpected", "io")
 #: the subfolder of the VTK series (``frame.pvd``, ``frame_NNNNNN.vtu``, ``tool.pvd``, ``tool_*.vtu``)
 FRAMES = "frames"
 _FRAME_FILE = re.compile(r"(frame|tool)(_\d{6,})?\.(vtu|pvd)\Z")
+#: the plots ``pfem-skfem plot`` draws beside the run's own (:mod:`.replot`)
+_REPLOT_FILE = re.compile(r"(fields_frame\d{3,}|forces_replot)\.png\Z")
 #: temporaries of the atomic writes (``io.files``: ``.<name>.<random>.tmp``)
 _TEMPORARY = re.compile(r"\..+\.tmp\Z")
 
@@ -70,7 +72,7 @@ def _is_run_output(path: Path, top: bool) -> bool:
     if top:
         if name == FRAMES:
             return path.is_dir()
-        return name in RUN_OUTPUTS and path.is_file()
+        return (name in RUN_OUTPUTS or bool(_REPLOT_FILE.match(name))) and path.is_file()
     return bool(_FRAME_FILE.match(name)) and path.is_file()
 
 

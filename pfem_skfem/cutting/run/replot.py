@@ -18,7 +18,11 @@ from ...io import plot_field_data, plot_forces, read_frame, read_text_input
 from . import checkpoint
 from .folder import RunFolderError, lock_run_folder, lost_outputs
 
-__all__ = ["frame_files", "plot_run"]
+__all__ = ["frame_files", "plot_run", "REPLOT_FIELDS", "REPLOT_FORCES"]
+
+#: the names of a redraw's plots beside the run's own (``fields.png``, ``forces.png``)
+REPLOT_FIELDS = "fields_frame{index:03d}.png"
+REPLOT_FORCES = "forces_replot.png"
 
 
 def frame_files(run_dir) -> list[tuple[float, Path]]:
@@ -48,8 +52,13 @@ def _check_against_checkpoint(run: Path, scene, forces: bool) -> None:
 
 
 def plot_run(run_dir, frame: int | None = None, *, out_dir=None, forces: bool = True,
-             fields=("von_mises", "temperature", "eps_p_rate", "pressure")) -> dict:
-    """Redraw ``forces.png`` and ``fields.png`` of a saved run.
+             fields=("von_mises", "temperature", "eps_p_rate", "pressure"),
+             replace: bool = False) -> dict:
+    """Redraw the force and field plots of a saved run, beside the run's own.
+
+    A run writes ``forces.png`` and ``fields.png`` (of its last frame); a redraw does not replace
+    them unless asked: it writes ``fields_frame<NNN>.png`` (the frame's index) and
+    ``forces_replot.png``.
 
     Parameters
     ----------
@@ -60,9 +69,11 @@ def plot_run(run_dir, frame: int | None = None, *, out_dir=None, forces: bool = 
     out_dir : str or Path, optional
         Where to write the PNGs (default ``run_dir``).
     forces : bool
-        Also redraw ``forces.png`` from ``forces.csv`` (skipped if the run has no force log).
+        Also redraw the force history from ``forces.csv`` (skipped if the run has no force log).
     fields : sequence of str
         Field names of the panels (:data:`~pfem_skfem.io.frame_fields.FIELDS`).
+    replace : bool
+        Write ``fields.png`` and ``forces.png``, replacing the run's own plots.
 
     Returns
     -------
@@ -83,13 +94,13 @@ def plot_run(run_dir, frame: int | None = None, *, out_dir=None, forces: bool = 
     run = Path(run_dir)
     out = run if out_dir is None else Path(out_dir)
     if out.resolve() != run.resolve() or not (run / "scene.toml").is_file():
-        return _plot(run, out, frame, forces, fields)
+        return _plot(run, out, frame, forces, fields, replace)
     # drawn into the run's own folder: not while a run, a resume or another plot writes it
     with lock_run_folder(run, "plot"):
-        return _plot(run, out, frame, forces, fields)
+        return _plot(run, out, frame, forces, fields, replace)
 
 
-def _plot(run: Path, out: Path, frame, forces: bool, fields) -> dict:
+def _plot(run: Path, out: Path, frame, forces: bool, fields, replace: bool) -> dict:
     from ..scene import SceneError, parse_scene
 
     scene_file = run / "scene.toml"
@@ -110,13 +121,13 @@ def _plot(run: Path, out: Path, frame, forces: bool, fields) -> dict:
     points, tri, pd, cd, fd = read_frame(path)
     travel = float(fd["travel"][0]) if "travel" in fd else scene.speed * t
     tool = scene.tool().position(t)
-    fields_png = out / "fields.png"
+    fields_png = out / ("fields.png" if replace else REPLOT_FIELDS.format(index=index))
     plot_field_data(points, tri, pd, cd, fields_png, fields, tool, "auto",
                     depth=scene.cut.depth_mm,
                     title=f"{scene.name}: frame {index}, t = {t:.4g} s, travel {travel:.4g} mm")
     forces_png, steady = None, {}
     if forces and (run / "forces.csv").is_file():
-        forces_png = out / "forces.png"
+        forces_png = out / ("forces.png" if replace else REPLOT_FORCES)
         means = plot_forces(run / "forces.csv", forces_png, window=scene.steady_window,
                             title=scene.name)
         # under the names of the summary's steady block

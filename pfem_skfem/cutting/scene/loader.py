@@ -125,24 +125,31 @@ class Scene:
             (:func:`~.meaning.check_meaning`): every check :func:`parse_scene` makes.
         """
         data = self.to_dict()
+        problems: list[str] = []
         for name, edits in sections.items():
             if name not in SCHEMA:
-                raise SceneError(f"unknown section [{name}]{_did_you_mean(name, SCHEMA)}; allowed: {', '.join(SCHEMA)}")
+                problems.append(f"unknown section [{name}]{_did_you_mean(name, SCHEMA)}; "
+                                f"allowed: {', '.join(SCHEMA)}")
+                continue
             if dataclasses.is_dataclass(edits):
                 edits = section_dict(edits)
             if not isinstance(edits, Mapping):
-                raise SceneError(f"[{name}] edits must be a mapping of key = value, got {edits!r}")
+                problems.append(f"[{name}] edits must be a mapping of key = value, got {edits!r}")
+                continue
             for key, value in edits.items():
                 spec = SCHEMA[name].get(key)
                 if spec is None:
-                    raise SceneError(f"unknown key [{name}] {key}{_did_you_mean(key, SCHEMA[name])}; "
-                                     f"allowed: {', '.join(SCHEMA[name])}")
+                    problems.append(f"unknown key [{name}] {key}{_did_you_mean(key, SCHEMA[name])}; "
+                                    f"allowed: {', '.join(SCHEMA[name])}")
+                    continue
                 if value is None and spec.default is None:
                     data[name][key] = None
                     continue
                 if isinstance(value, tuple):
                     value = list(value)
-                data[name][key] = _check_value(name, key, spec, value)
+                data[name][key] = _collect(problems, _check_value, name, key, spec, value)
+        if problems:
+            raise SceneError.of(problems)
         return _validated(data, "")._with_source()
 
     def _with_source(self) -> "Scene":
@@ -307,7 +314,11 @@ def _check_value(section: str, key: str, spec: Key, value):
 
 
 def parse_scene(text: str, scheme: str | None = None) -> Scene:
-    """Parse and validate scene TOML text; raise :class:`SceneError` on the first problem.
+    """Parse and validate scene TOML text; raise :class:`SceneError` naming every problem.
+
+    The keys are checked in two stages, each reporting all it finds at once: every section,
+    key and value alone (unknown names with a "did you mean", types, ranges, missing keys), then,
+    when each value is valid, the rules between keys and the scene's meaning.
 
     ``scheme`` ("explicit" or "implicit"), if given, replaces ``[scheme] name`` before the scene's
     meaning is checked, as the command line's ``--scheme`` does: a scene is judged for the scheme
@@ -319,31 +330,37 @@ def parse_scene(text: str, scheme: str | None = None) -> Scene:
         raw = tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:
         raise SceneError(f"scene is not valid TOML: {err}") from None
+    problems: list[str] = []      # every problem of the file, reported at once
     for section in raw:
         if section not in SCHEMA:
-            raise SceneError(f"unknown section [{section}]{_did_you_mean(section, SCHEMA)}; "
-                             f"allowed: {', '.join(SCHEMA)}")
-        if not isinstance(raw[section], dict):
-            raise SceneError(f"[{section}] must be a table")
+            problems.append(f"unknown section [{section}]{_did_you_mean(section, SCHEMA)}; "
+                            f"allowed: {', '.join(SCHEMA)}")
+        elif not isinstance(raw[section], dict):
+            problems.append(f"[{section}] must be a table")
     data: dict = {}
     for section, keys in SCHEMA.items():
         given = raw.get(section, {})
+        given = given if isinstance(given, dict) else {}
         for key in given:
             if key not in keys:
-                raise SceneError(f"unknown key [{section}] {key}{_did_you_mean(key, keys)}; "
-                                 f"allowed: {', '.join(keys)}")
+                problems.append(f"unknown key [{section}] {key}{_did_you_mean(key, keys)}; "
+                                f"allowed: {', '.join(keys)}")
         data[section] = {}
         for key, spec in keys.items():
             if key in given:
-                data[section][key] = _check_value(section, key, spec, given[key])
+                data[section][key] = _collect(problems, _check_value, section, key, spec, given[key])
             elif (section, key) == ("scheme", "name") and scheme is not None:
                 data[section][key] = scheme          # given by the caller (--scheme): checked below
             elif spec.default is REQUIRED:
-                raise SceneError(f"missing required key [{section}] {key} ({spec.allowed()}: {spec.doc})")
+                problems.append(f"missing required key [{section}] {key} ({spec.allowed()}: "
+                                f"{spec.doc})")
             else:
                 data[section][key] = spec.default
     if scheme is not None:
-        data["scheme"]["name"] = _check_value("scheme", "name", SCHEMA["scheme"]["name"], scheme)
+        data["scheme"]["name"] = _collect(problems, _check_value, "scheme", "name",
+                                          SCHEMA["scheme"]["name"], scheme)
+    if problems:
+        raise SceneError.of(problems)
     return _validated(data, text)
 
 
@@ -351,23 +368,13 @@ def _validated(data: dict, source: str) -> Scene:
     """The Scene of ``data`` (every key present, each value checked): the cross-key rules, the
     name, the material and the meaning checked — the part :func:`parse_scene` and
     :meth:`Scene.replace` share."""
-    d = data["cut"]["depth_mm"]
-    if d >= data["workpiece"]["height_mm"]:
-        raise SceneError(f"[cut] depth_mm = {d} must be smaller than [workpiece] height_mm "
-                         f"= {data['workpiece']['height_mm']}")
-    if data["mesh"]["fine_depth_mm"] < d:
-        raise SceneError(f"[mesh] fine_depth_mm = {data['mesh']['fine_depth_mm']} must be >= "
-                         f"[cut] depth_mm = {d} (the cut layer must be finely meshed)")
-    if data["mesh"]["fine_depth_mm"] > data["workpiece"]["height_mm"]:
-        raise SceneError("[mesh] fine_depth_mm must be <= [workpiece] height_mm")
-    if data["mesh"]["spacing_coarse_mm"] < data["mesh"]["spacing_fine_mm"]:
-        raise SceneError("[mesh] spacing_coarse_mm must be >= spacing_fine_mm")
-    if data["mesh"]["h_min_mm"] >= data["mesh"]["spacing_fine_mm"]:
-        raise SceneError(f"[mesh] h_min_mm = {data['mesh']['h_min_mm']} must be < spacing_fine_mm "
-                         f"= {data['mesh']['spacing_fine_mm']}")
-    if data["cut"]["travel_mm"] >= data["workpiece"]["length_mm"]:
-        raise SceneError("[cut] travel_mm must be smaller than [workpiece] length_mm")
-    _check_name(data["scene"]["name"])
+    problems = list(_cross_key_problems(data))
+    try:
+        _check_name(data["scene"]["name"])
+    except SceneError as err:
+        problems.append(str(err))
+    if problems:
+        raise SceneError.of(problems)
     scene = Scene._of(data, source)
     m = data["material"]
     if m["T_room_K"] is not None:
@@ -385,6 +392,35 @@ def _validated(data: dict, source: str) -> Scene:
     # other checks made before a run; imported here as preflight imports this module
     check_meaning(scene)
     return scene
+
+
+def _cross_key_problems(data: dict):
+    """The rules between keys of valid values (each key alone was checked): one message each."""
+    d = data["cut"]["depth_mm"]
+    mesh, height = data["mesh"], data["workpiece"]["height_mm"]
+    if d >= height:
+        yield (f"[cut] depth_mm = {d} must be smaller than [workpiece] height_mm = {height}")
+    if mesh["fine_depth_mm"] < d:
+        yield (f"[mesh] fine_depth_mm = {mesh['fine_depth_mm']} must be >= [cut] depth_mm = {d} "
+               f"(the cut layer must be finely meshed)")
+    if mesh["fine_depth_mm"] > height:
+        yield "[mesh] fine_depth_mm must be <= [workpiece] height_mm"
+    if mesh["spacing_coarse_mm"] < mesh["spacing_fine_mm"]:
+        yield "[mesh] spacing_coarse_mm must be >= spacing_fine_mm"
+    if mesh["h_min_mm"] >= mesh["spacing_fine_mm"]:
+        yield (f"[mesh] h_min_mm = {mesh['h_min_mm']} must be < spacing_fine_mm "
+               f"= {mesh['spacing_fine_mm']}")
+    if data["cut"]["travel_mm"] >= data["workpiece"]["length_mm"]:
+        yield "[cut] travel_mm must be smaller than [workpiece] length_mm"
+
+
+def _collect(problems: list[str], check, *args):
+    """``check(*args)``, or None with its SceneError's message appended to ``problems``."""
+    try:
+        return check(*args)
+    except SceneError as err:
+        problems.extend(err.problems)
+        return None
 
 
 _SAFE_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]{0,63}")
