@@ -57,11 +57,71 @@ def test_plan_command_calibrates_both_schemes_and_recommends_one(capsys):
         cal, pred = out["schemes"][scheme]["calibration"], out["schemes"][scheme]["prediction"]
         assert cal["wall_per_cpu"] > 0.0
         assert pred["wall_s"] == pytest.approx(pred["cpu_s"] * cal["wall_per_cpu"], rel=1e-12)
-    e, i = (out["schemes"][s]["prediction"]["wall_s"] for s in ("explicit", "implicit"))
-    ratio = max(e, i) / min(e, i)
-    assert out["recommended"] == ("either" if ratio <= 1.25 else ("explicit" if e < i else "implicit"))
+        # two rounds, and the prediction shown is one of them, inside their range
+        rounds = out["schemes"][scheme]["rounds"]
+        lo, hi = out["schemes"][scheme]["wall_s_range"]
+        assert len(rounds) == 2 and lo == min(r["wall_s"] for r in rounds) and hi == max(r["wall_s"] for r in rounds)
+        assert any(r["wall_s"] == pred["wall_s"] for r in rounds)
+    walls = {s: [r["wall_s"] for r in out["schemes"][s]["rounds"]] for s in ("explicit", "implicit")}
+    fast = min(walls, key=lambda s: sum(walls[s]))
+    slow = ({"explicit", "implicit"} - {fast}).pop()
+    worst = min(walls[slow]) / max(walls[fast])
+    assert out["ratio_range"][0] == pytest.approx(worst, rel=1e-12)
+    assert out["recommended"] == (fast if worst > 1.25 else "either")
+    # the settings, from the table shipped with the package, as scene keys and values
+    for scheme in ("explicit", "implicit"):
+        keys = out["settings"][scheme]["keys"]
+        assert keys["[scheme] name"] == scheme and float(keys["[mesh] h_min_mm"]) > 0
+        assert max(abs(v) for v in out["settings"][scheme]["error_pct"].values()) <= 2.0
     assert main(["plan", str(demo_scene_path()), "--tolerance", "0"]) == 2
     assert "--tolerance = 0 must be > 0" in capsys.readouterr().err
+
+
+def test_a_recommendation_holds_only_when_every_round_clears_the_margin():
+    """The recommendation from the rounds' predicted wall times: a scheme only when the slowest
+    pairing still says it is faster by more than the margin (the flips on a loaded machine,
+    1.37x one way, 1.53x the other, 1.07x, came from single calibrations)."""
+    from pfem_skfem.cutting.planning.recommend import MARGIN, recommendation
+
+    clear = recommendation({"explicit": [100.0, 110.0], "implicit": [150.0, 160.0]})
+    assert clear["recommended"] == "explicit"
+    assert clear["ratio_range"] == pytest.approx([150 / 110, 160 / 100])
+    # the medians differ by 1.45x but one pairing is 1.2x: within the margin
+    mixed = recommendation({"explicit": [100.0, 125.0], "implicit": [150.0, 170.0]})
+    assert mixed["ratio"] == pytest.approx(160.0 / 112.5) and mixed["recommended"] == "either"
+    assert mixed["ratio_range"][0] == pytest.approx(150 / 125) and 150 / 125 < MARGIN
+    assert recommendation({"implicit": [3.0]})["recommended"] == "implicit"
+    assert recommendation({})["recommended"] is None
+    # the calibration order alternates (explicit, implicit, implicit, explicit)
+    import pfem_skfem.cutting.planning.recommend as rec
+    calls = []
+
+    def fake(scene, scheme, steps=None):
+        calls.append(scheme)
+        return rec.Calibration(scheme, 8, 400, 1e-3, 1e-8, 0.1, 0.01, 1, 1.0)
+    old = rec.calibrate
+    rec.calibrate = fake
+    try:
+        rec.plan(load_scene(demo_scene_path()), repeats=3, trade_table=None)
+    finally:
+        rec.calibrate = old
+    assert calls == ["explicit", "implicit", "implicit", "explicit", "explicit", "implicit"]
+
+
+def test_the_trade_table_ships_with_the_package_as_published():
+    """``plan`` reads the trade table from package data (a wheel has no validation/ folder): the
+    same bytes as the page's validation/results/speed_accuracy.csv, which the script writes both."""
+    from pathlib import Path
+    from pfem_skfem.cutting.planning.trade import TRADE_TABLE, cheapest_within, read_trade_table
+
+    published = Path(__file__).resolve().parents[1] / "validation" / "results" / "speed_accuracy.csv"
+    assert TRADE_TABLE.read_bytes() == published.read_bytes()
+    rows = read_trade_table()
+    best = cheapest_within(rows, 2.0)
+    ok = [r for r in rows if r["err_F_c"] and r["err_F_f"]
+          and abs(float(r["err_F_c"])) <= 0.02 and abs(float(r["err_F_f"])) <= 0.02]
+    assert best is not None and float(best["cpu_s_per_mm"]) == min(float(r["cpu_s_per_mm"]) for r in ok)
+    assert cheapest_within(rows, 0.01) is None
 
 
 def test_plan_unseen_quick_predicts_its_own_runs(tmp_path):

@@ -39,6 +39,7 @@ HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent))  # validation/: common.py
 sys.path.insert(0, str(HERE))  # richardson.py, this script's neighbour
 from common import RESULTS  # noqa: E402
+from pfem_skfem.cutting.planning.trade import TRADE_TABLE  # noqa: E402
 
 #: knob (the grid key's name in the case name) -> (label, which value is the most accurate, the
 #: default value the base case stands for per scheme)
@@ -77,6 +78,24 @@ def read_rows(folder: str | Path) -> list[dict]:
     raise SystemExit(f"speed_accuracy: {str(folder)!r} is neither a study folder nor a results.csv")
 
 
+#: override prefixes that set how the study's case was run and recorded, not the model a user
+#: would copy into a scene (the reduced cut's travel, window, frames, plots)
+_RUN_CONTROL = ("cut.", "output.")
+
+
+def settings_of(scheme: str, overrides) -> str:
+    """The scene keys a case sets, as ``"[section] key = value; ..."`` with its scheme first: what a
+    user copies into a scene (``pfem-skfem plan`` prints it). ``overrides`` is the study table's
+    ``overrides`` cell (``"mesh.h_min_mm=0.008 explicit.cfl=0.3 ..."``)."""
+    parts = [f"[scheme] name = {scheme}"]
+    for item in re.findall(r"(\w+\.\w+)=(\[[^\]]*\]|\S+)", str(overrides or "")):
+        key, value = item
+        if not key.startswith(_RUN_CONTROL):
+            section, name = key.split(".", 1)
+            parts.append(f"[{section}] {name} = {value}")
+    return "; ".join(parts)
+
+
 def cases(rows: list[dict]) -> list[dict]:
     """Finished cases with their scheme, knob and value (the base case once per knob of its scheme,
     at the knob's default), and their cost per mm of travel."""
@@ -89,6 +108,7 @@ def cases(rows: list[dict]) -> list[dict]:
         if travel <= 0:
             continue
         c = {"case": r["case"], "scheme": m["scheme"], "knob": m["knob"], "value": _value(m["value"]),
+             "settings": settings_of(m["scheme"], r.get("overrides")),
              "Fc_N_per_mm": r.get("Fc_N_per_mm"), "Ff_N_per_mm": r.get("Ff_N_per_mm"),
              "cpu_s_per_mm": (r.get("cpu_s") or math.nan) / travel,
              "wall_s_per_mm": (r.get("wall_s") or math.nan) / travel, "steps": r.get("steps")}
@@ -372,11 +392,14 @@ def main(argv=None) -> int:
         figure(es, out / "figures" / "speed_accuracy_pareto.png")
         (out / "speed_accuracy.md").write_text(text)
         cols = ["case", "scheme", "knob", "value", "Fc_N_per_mm", "Ff_N_per_mm", "err_F_c", "err_F_f",
-                "knob_err_F_c", "knob_err_F_f", "cpu_s_per_mm", "wall_s_per_mm", "steps"]
-        with open(out / "speed_accuracy.csv", "w", newline="") as fh:
-            w = csv.DictWriter(fh, fieldnames=cols, extrasaction="ignore")
-            w.writeheader()
-            w.writerows(e for e in es if not e.get("base"))
+                "knob_err_F_c", "knob_err_F_f", "cpu_s_per_mm", "wall_s_per_mm", "steps", "settings"]
+        # the page's table, and its copy shipped with the package for `pfem-skfem plan` (a wheel
+        # has no validation/ folder): the same bytes, tests/test_plan.py holds them equal
+        for path in (out / "speed_accuracy.csv",) + ((TRADE_TABLE,) if out.resolve() == Path(RESULTS).resolve() else ()):
+            with open(path, "w", newline="") as fh:
+                w = csv.DictWriter(fh, fieldnames=cols, extrasaction="ignore")
+                w.writeheader()
+                w.writerows(e for e in es if not e.get("base"))
     print(text)
     return 0
 

@@ -103,7 +103,6 @@ def _parser() -> argparse.ArgumentParser:
 
 def _plan(args) -> int:
     """``pfem-skfem plan``: calibrate both schemes on the scene and print the prediction."""
-    import csv
     import json
 
     from ..planning import describe, plan
@@ -112,9 +111,7 @@ def _plan(args) -> int:
     if not (0.0 < args.tolerance <= 100.0):
         raise InputError(f"--tolerance = {args.tolerance:g} must be > 0 and <= 100 (percent)")
     scene = load_scene(args.scene)
-    table = Path(__file__).resolve().parents[2] / "validation" / "results" / "speed_accuracy.csv"
-    rows = list(csv.DictReader(open(table, newline=""))) if table.is_file() else None
-    result = plan(scene, tolerance=args.tolerance, trade_table=rows)
+    result = plan(scene, tolerance=args.tolerance)
     print(json.dumps(result, indent=1) if args.json else describe(result))
     return 0
 

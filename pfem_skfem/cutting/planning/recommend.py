@@ -17,25 +17,42 @@ remesh interval is a few hundred explicit steps, against thousands in the refine
 multiplied by every step of the run: 1.5-2.5x too much explicit CPU time on the paper's Table 5
 runs (``validation/results/plan_check.md``).
 
-The recommendation is the scheme predicted faster in wall time; where the two are within 25 % of
-each other, either. Settings that keep the forces within a tolerance come from the measured trade study
-(``validation/results/speed_accuracy.csv``) when it exists; until then the plan says so.
+The calibration is repeated (:data:`REPEATS` rounds, in the order explicit, implicit, implicit,
+explicit, so that a load that rises or falls during the plan weighs on both schemes alike), and
+each scheme's prediction is given with the range of its rounds. The recommendation is the scheme
+predicted faster in wall time only when every pairing of the rounds says it is faster by more than
+:data:`MARGIN` (the run model alone is off by up to 20 % on scenes it was not built on,
+``validation/results/plan_unseen.md``); otherwise "either", with the range of the ratio. One
+calibration on a loaded machine had recommended implicit 1.37x, explicit 1.53x and "either" in
+turn on the same scene: a recommendation now holds only when the measured spread cannot flip it.
+
+Settings that keep the forces within a tolerance come from the measured trade study, shipped with
+the package (:mod:`.trade`), as scene keys and values; the plan says which cut they were measured
+on.
 """
 
 from __future__ import annotations
 
+import statistics
 import tempfile
 import time
 from dataclasses import asdict
 
 from .budget import format_duration
 from .run_model import Calibration, predict
+from .trade import TRADE_SCENE, cheapest_within, read_trade_table
 from ..scene import Scene, SceneError
 
-__all__ = ["calibrate", "plan", "describe", "CALIBRATION_STEPS"]
+__all__ = ["calibrate", "plan", "describe", "recommendation", "CALIBRATION_STEPS", "MARGIN",
+           "REPEATS"]
 
 #: steps of a calibration segment (after the warm-up step and remesh)
 CALIBRATION_STEPS = {"explicit": 300, "implicit": 8}
+#: rounds of calibration of each scheme (module docstring)
+REPEATS = 2
+#: a scheme is recommended only when predicted faster by more than this factor in every pairing
+#: of the rounds: the run model's own error on unseen scenes is up to 20 % per scheme
+MARGIN = 1.25
 
 
 def calibrate(scene: Scene, scheme: str, steps: int | None = None) -> Calibration:
@@ -81,47 +98,124 @@ def calibrate(scene: Scene, scheme: str, steps: int | None = None) -> Calibratio
                        len(remesh_cpu), wall_per_cpu)
 
 
+def recommendation(walls: dict[str, list[float]], margin: float = MARGIN) -> dict:
+    """The scheme to recommend from the predicted wall times of each scheme's rounds.
+
+    Parameters
+    ----------
+    walls : dict of str -> list of float
+        Predicted wall time of the whole run, s, per scheme and calibration round.
+    margin : float
+        Factor (> 1) by which a scheme must be faster in every pairing of the rounds.
+
+    Returns
+    -------
+    dict
+        ``recommended`` (a scheme, ``"either"`` or None), ``why`` (words), ``ratio`` (slower over
+        faster median), ``ratio_range`` ([least, greatest] over the pairings of the rounds).
+
+    Examples
+    --------
+    >>> recommendation({"explicit": [10.0, 12.0], "implicit": [30.0, 33.0]})["recommended"]
+    'explicit'
+    >>> recommendation({"explicit": [10.0, 14.0], "implicit": [15.0, 16.0]})["recommended"]
+    'either'
+    """
+    if len(walls) == 1:
+        return {"recommended": next(iter(walls)), "why": "the only scheme the scene can run",
+                "ratio": None, "ratio_range": None}
+    if not walls:
+        return {"recommended": None, "why": "no scheme can run this scene", "ratio": None,
+                "ratio_range": None}
+    median = {s: statistics.median(w) for s, w in walls.items()}
+    fast, slow = sorted(median, key=median.get)
+    ratio = median[slow] / median[fast]
+    lo, hi = min(walls[slow]) / max(walls[fast]), max(walls[slow]) / min(walls[fast])
+    if lo > margin:
+        why = (f"{fast} is predicted {ratio:.2f}x faster ({lo:.2f}-{hi:.2f}x over the "
+               f"calibration rounds, all above the margin {margin:g}x)")
+        return {"recommended": fast, "why": why, "ratio": ratio, "ratio_range": [lo, hi]}
+    why = (f"{fast} is predicted {ratio:.2f}x faster, but the rounds span {lo:.2f}-{hi:.2f}x, "
+           f"not all above the margin {margin:g}x: the two cost about the same here")
+    return {"recommended": "either", "why": why, "ratio": ratio, "ratio_range": [lo, hi]}
+
+
+def _settings(row: dict | None, tolerance: float) -> dict | str:
+    """A trade-table row as scene keys and values (or why there is none)."""
+    if row is None:
+        return f"no measured setting keeps F_c and F_f within {tolerance:g} %"
+    keys = {}
+    for item in str(row.get("settings") or "").split(";"):
+        if "=" in item:
+            where, value = item.split("=", 1)
+            keys[where.strip()] = value.strip()
+    return {"keys": keys, "cpu_s_per_mm": float(row["cpu_s_per_mm"]),
+            "error_pct": {"F_c": 100 * float(row["err_F_c"]), "F_f": 100 * float(row["err_F_f"])}}
+
+
 def plan(scene: Scene, *, schemes=("explicit", "implicit"), tolerance: float = 2.0,
-         trade_table=None) -> dict:
+         trade_table="shipped", repeats: int = REPEATS) -> dict:
     """Calibrate and predict each scheme; the recommendation with the numbers behind it.
 
-    Returns a dict (the ``--json`` output): per scheme its calibration and prediction, the
-    recommended scheme and why, and the settings advice (from ``trade_table``, the rows of
-    ``validation/results/speed_accuracy.csv``, if given)."""
+    Parameters
+    ----------
+    scene : Scene
+        The scene to plan.
+    schemes : sequence of str
+        The schemes to calibrate.
+    tolerance : float
+        Error allowed in F_c and F_f against the converged reference, % (> 0).
+    trade_table : list of dict, "shipped" or None
+        The rows of the speed-accuracy table (:mod:`.trade`); "shipped": the package's own.
+    repeats : int
+        Calibration rounds of each scheme (>= 1; module docstring).
+
+    Returns
+    -------
+    dict
+        The ``--json`` output: per scheme its calibrations (one per round) and the prediction of
+        the median round with the range of the rounds' wall times (s), the recommended scheme,
+        why, the ratio and its range, and per scheme the cheapest measured settings within the
+        tolerance as scene keys and values.
+    """
     from ..scene import check_formulation
 
+    if repeats < 1:
+        raise ValueError(f"repeats = {repeats} must be >= 1")
     out = {"scene": scene.name, "travel_mm": scene.cut.travel_mm,
            "speed_m_s": scene.cut.speed_m_s, "tolerance_pct": tolerance, "schemes": {}}
+    runnable = []
     for scheme in schemes:
         try:
             check_formulation(scene, scheme)
-            cal = calibrate(scene, scheme)
+            runnable.append(scheme)
         except SceneError as err:   # a scheme the scene cannot run is reported, not fatal
             out["schemes"][scheme] = {"refused": str(err)}
-            continue
-        pred = predict(scene, cal)
-        out["schemes"][scheme] = {"calibration": asdict(cal), "prediction": asdict(pred)}
-    runs = {s: v["prediction"]["wall_s"] for s, v in out["schemes"].items() if "prediction" in v}
-    if len(runs) == 2:
-        fast, slow = sorted(runs, key=runs.get)
-        ratio = runs[slow] / runs[fast]
-        out["recommended"] = fast if ratio > 1.25 else "either"
-        out["why"] = (f"{fast} is predicted {ratio:.2f}x faster" if ratio > 1.25 else
-                      f"the two are predicted within 25 % ({ratio:.2f}x)")
-    elif runs:
-        out["recommended"] = next(iter(runs))
-        out["why"] = "the only scheme the scene can run"
+    # ABBA...: each round alternates the order, so a load that drifts weighs on both alike
+    rounds: dict[str, list[Calibration]] = {s: [] for s in runnable}
+    for k in range(repeats):
+        for scheme in (runnable if k % 2 == 0 else runnable[::-1]):
+            rounds[scheme].append(calibrate(scene, scheme))
+    walls = {}
+    for scheme, cals in rounds.items():
+        preds = [predict(scene, c) for c in cals]
+        order = sorted(range(len(preds)), key=lambda i: preds[i].wall_s)
+        mid = order[(len(order) - 1) // 2]
+        walls[scheme] = [p.wall_s for p in preds]
+        out["schemes"][scheme] = {
+            "calibration": asdict(cals[mid]), "prediction": asdict(preds[mid]),
+            "rounds": [{"cpu_s_per_step": c.cpu_s_per_step, "wall_per_cpu": c.wall_per_cpu,
+                        "wall_s": p.wall_s, "cpu_s": p.cpu_s} for c, p in zip(cals, preds)],
+            "wall_s_range": [min(walls[scheme]), max(walls[scheme])]}
+    out.update(recommendation(walls))
+    rows = read_trade_table() if isinstance(trade_table, str) and trade_table == "shipped" else trade_table
+    if rows:
+        out["settings"] = {s: _settings(cheapest_within(rows, tolerance, s), tolerance)
+                           for s in runnable}
+        out["settings_measured_on"] = TRADE_SCENE
     else:
-        out["recommended"], out["why"] = None, "no scheme can run this scene"
-    if trade_table:
-        ok = [r for r in trade_table if r.get("err_F_c") not in (None, "") and r.get("err_F_f") not in (None, "")
-              and abs(float(r["err_F_c"])) * 100 <= tolerance and abs(float(r["err_F_f"])) * 100 <= tolerance]
-        out["settings"] = (min(ok, key=lambda r: float(r["cpu_s_per_mm"])) if ok else
-                           f"no measured setting keeps F_c and F_f within {tolerance:g} %")
-    else:
-        out["settings"] = ("no trade study measured yet (validation/results/speed_accuracy.csv): the "
-                           "scene's own settings are used; their error bar is in "
-                           "validation/results/converged_reference.md")
+        out["settings"] = ("no trade study measured: the scene's own settings are used; "
+                           "`pfem-skfem verify SCENE` measures their error bar")
     return out
 
 
@@ -141,7 +235,17 @@ def describe(result: dict) -> str:
                      f"ms/step and {p['remeshes']} remeshes: {format_duration(p['wall_s'])} of wall time, "
                      f"{format_duration(p['cpu_s'])} of CPU (wall/CPU {c['wall_per_cpu']:.2f} in the calibration)")
     lines.append(f"recommended: {result['recommended']} ({result['why']})")
-    s = result["settings"]
-    lines.append("settings: " + (s if isinstance(s, str) else
-                                 f"{s['case']} ({s['knob']} = {s['value']}), {float(s['cpu_s_per_mm']):.0f} s of CPU per mm"))
+    settings = result["settings"]
+    if isinstance(settings, str):
+        lines.append("settings: " + settings)
+        return "\n".join(lines)
+    lines.append(f"settings within {result['tolerance_pct']:g} % in F_c and F_f, as measured on "
+                 f"{result['settings_measured_on']}:")
+    for scheme, s in settings.items():
+        if isinstance(s, str):
+            lines.append(f"  {scheme:9s} {s}")
+            continue
+        lines.append(f"  {scheme:9s} {s['cpu_s_per_mm']:.0f} s of CPU per mm of travel there "
+                     f"(F_c {s['error_pct']['F_c']:+.1f} %, F_f {s['error_pct']['F_f']:+.1f} %):")
+        lines.extend(f"  {'':9s}   {where} = {value}" for where, value in s["keys"].items())
     return "\n".join(lines)
