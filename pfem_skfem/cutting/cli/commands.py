@@ -33,6 +33,7 @@ DESCRIPTION = """\
   pfem-skfem check SCENE     validate a scene and print its estimated steps, wall time, memory
   pfem-skfem resume DIR      continue an interrupted run from its checkpoint
   pfem-skfem plot DIR        redraw the force and field plots of a saved run
+  pfem-skfem animate DIR     watch the chip form: the frames of a saved run as a GIF or MP4
   pfem-skfem plan SCENE      predict each scheme's cost from seconds of calibration, recommend one
   pfem-skfem study FILE      run a study file of cases on dask.distributed (resumable)"""
 
@@ -90,6 +91,14 @@ def _parser() -> argparse.ArgumentParser:
     g.add_argument("--replace", action="store_true",
                    help="write fields.png and forces.png, replacing the run's own (default: "
                         "fields_frame<N>.png and forces_replot.png beside them)")
+    a = sub.add_parser("animate", help="the frames of a saved run as an animation with the tool",
+                       epilog=EPILOG, formatter_class=raw)
+    a.add_argument("dir", metavar="RUN", help="output folder of the run")
+    a.add_argument("--field", default="temperature",
+                   help="field to colour (default temperature; e.g. von_mises, eps_p, pressure)")
+    a.add_argument("--out", metavar="FILE",
+                   help="chip.gif or chip.mp4 (mp4 needs ffmpeg; default RUN/chip_<field>.gif)")
+    a.add_argument("--fps", type=float, default=8.0, help="frames per second (default 8)")
     n = sub.add_parser("plan", help="predict the cost of each scheme from seconds of calibration",
                        epilog=EPILOG, formatter_class=raw)
     n.add_argument("scene", help="scene file")
@@ -143,6 +152,8 @@ def main(argv: list[str] | None = None) -> int:
             return _check(args)
         if args.command == "plot":
             return _plot(args)
+        if args.command == "animate":
+            return _animate(args)
         if args.command == "plan":
             return _plan(args)
         start = _prepare_resume(args) if args.command == "resume" else _prepare_run(args)
@@ -320,6 +331,38 @@ def _plot(args) -> int:
         raise InputError(f"cannot plot {run_dir}: {err}") from None
     # one JSON object, paths as strings, forces under the summary's names
     print(json.dumps({k: (str(v) if isinstance(v, Path) else v) for k, v in written.items()}, indent=1))
+    return 0
+
+
+def _animate(args) -> int:
+    from ...io import FIELDS
+    from ..run.animate import animate_run, writer_for
+    from ..run.checkpoint import CheckpointError
+
+    run_dir = Path(args.dir)
+    if not run_dir.is_dir():
+        raise InputError(f"run folder not found: {run_dir}")
+    if args.field not in FIELDS:
+        raise InputError(f"--field {args.field!r} is not a field of a frame; allowed: "
+                         f"{', '.join(FIELDS)}")
+    if not (args.fps > 0 and args.fps <= 100):
+        raise InputError(f"--fps = {args.fps:g} must be > 0 and <= 100 (frames per second)")
+    out = Path(args.out) if args.out else run_dir / f"chip_{args.field}.gif"
+    try:
+        writer_for(out)
+    except ValueError as err:
+        raise InputError(str(err)) from None
+    _check_writable(out.parent)
+    try:
+        written = animate_run(run_dir, args.field, out, fps=args.fps)
+    except FileNotFoundError as err:
+        raise InputError(f"{run_dir} is not a complete run folder: {err}") from None
+    except CheckpointError as err:
+        raise OutputError(str(err)) from None
+    except (ValueError, IndexError) as err:
+        raise InputError(f"cannot animate {run_dir}: {err}") from None
+    print(json.dumps({k: v for k, v in written.items() if k not in ("times_s", "travels_mm")},
+                     indent=1))
     return 0
 
 

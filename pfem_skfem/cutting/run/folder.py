@@ -45,8 +45,9 @@ FAILURE_KINDS = ("numerical", "unexpected", "io")
 #: the subfolder of the VTK series (``frame.pvd``, ``frame_NNNNNN.vtu``, ``tool.pvd``, ``tool_*.vtu``)
 FRAMES = "frames"
 _FRAME_FILE = re.compile(r"(frame|tool)(_\d{6,})?\.(vtu|pvd)\Z")
-#: the plots ``pfem-skfem plot`` draws beside the run's own (:mod:`.replot`)
-_REPLOT_FILE = re.compile(r"(fields_frame\d{3,}|forces_replot)\.png\Z")
+#: the plots ``pfem-skfem plot`` draws beside the run's own (:mod:`.replot`) and the default file
+#: of ``pfem-skfem animate`` (:mod:`.animate`)
+_REPLOT_FILE = re.compile(r"((fields_frame\d{3,}|forces_replot)\.png|chip_\w+\.(gif|mp4))\Z")
 #: temporaries of the atomic writes (``io.files``: ``.<name>.<random>.tmp``)
 _TEMPORARY = re.compile(r"\..+\.tmp\Z")
 
