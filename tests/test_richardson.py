@@ -1,4 +1,5 @@
-"""Richardson extrapolation and the GCI (``validation/verification/richardson.py``, issue 15 item 1).
+"""Richardson extrapolation and the GCI (``pfem_skfem/verify/richardson.py``, issue 15 item 1; its
+command line ``validation/verification/richardson.py``).
 
 Every sequence here is an exact power law f(h) = f0 + C h^p sampled in floating point, so the
 recovered order and limit must equal p and f0 to round-off. The tolerance is the round-off bound
@@ -13,6 +14,7 @@ this is ~1e-14; on the cutting-like ones (182 N/mm changing by a few percent, co
 is 1e-12-1e-10, and the measured errors are 3-100× below it.
 """
 
+import importlib
 import json
 import math
 import subprocess
@@ -27,11 +29,9 @@ ROOT = Path(__file__).resolve().parents[1]
 EPS = np.finfo(float).eps
 
 
-def _load():
-    return validation_script("richardson")
+# the module: ``pfem_skfem.verify.richardson`` as an attribute is the function the package re-exports
+rich = importlib.import_module("pfem_skfem.verify.richardson")
 
-
-rich = _load()
 SQRT2 = math.sqrt(2.0)
 
 

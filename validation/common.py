@@ -2,9 +2,9 @@
 
 The one module the scripts of ``validation/<group>/`` import from each other's work (each puts
 ``validation/`` on ``sys.path`` and does ``from common import ...``); no script imports another
-script, except that ``verification/converged_reference.py`` and
-``verification/speed_accuracy.py`` import the Richardson extrapolation of their neighbour
-``verification/richardson.py`` (a method with its own command line). Sections:
+script (the Richardson extrapolation that ``verification/converged_reference.py`` and
+``verification/speed_accuracy.py`` use is the package's, :mod:`pfem_skfem.verify.richardson`;
+``verification/richardson.py`` is its command line). Sections:
 
 * paths: ``VALIDATION``, ``RESULTS`` (``validation/results/``, the pages), ``SCENES``, ``STUDIES``;
 * the force names of folders written before forces were renamed to ``_N_per_mm`` (issue 12):

@@ -11,7 +11,7 @@ table, groups the finished cases by cutting speed and scheme, and for each outpu
   case's last state, ``run/checkpoint.npz``, or else read from the ``chip`` block of its
   ``run/summary.json``; the study table does not hold it)
 
-computes, with :mod:`richardson` (Celik et al. 2008), the observed order of convergence, the value
+computes, with :mod:`pfem_skfem.verify.richardson` (Celik et al. 2008), the observed order of convergence, the value
 extrapolated to h → 0 and the error bar of every level, above all of the paper's mesh (initial
 spacing 0.025 mm, h_min 0.004 mm): the error bar to print beside every comparison with the paper.
 
@@ -31,7 +31,7 @@ What is computed from what:
   over the n face pairs (the measure is a median along the chip), and its sensitivity to the
   face layer (0.10, 0.15, 0.25 of the depth of cut) is printed beside it;
 * without a monotone convergence no extrapolation is claimed and the error bar is the spread of
-  the levels (see :mod:`richardson`);
+  the levels (see :mod:`pfem_skfem.verify.richardson`);
 * a level not finished (pending, running, failed) is listed with its state, and an output with
   fewer than three finished levels is "pending".
 
@@ -63,11 +63,10 @@ import numpy as np
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent))  # validation/: common.py
-sys.path.insert(0, str(HERE))  # richardson.py, this script's neighbour
 from common import RESULTS  # noqa: E402
 
 from common import read_forces, renamed  # noqa: E402  (folders made before the _N_per_mm rename)
-from richardson import least_squares, richardson  # noqa: E402
+from pfem_skfem.verify import least_squares, richardson  # noqa: E402
 
 RESULTS = RESULTS
 
@@ -450,7 +449,7 @@ def markdown(results: list[dict], argv: list[str]) -> str:
         "from the study folders of `validation/studies/mesh_convergence_*.toml`: each cut on meshes "
         "whose initial spacing and h_min are refined together, h = h_min. Order, extrapolation and "
         "error bars by the GCI procedure of Celik et al. (2008, J. Fluids Eng. 130, 078001) on the "
-        "finest three finished levels (`validation/verification/richardson.py`), safety factor 1.25: the error bar "
+        "finest three finished levels (`pfem_skfem/verify/richardson.py`), safety factor 1.25: the error bar "
         "of a level is 1.25 |φ_ext − φ| (for the finest level Celik's GCI_fine). Without monotone "
         "convergence (oscillatory, divergent, or level differences within the noise) no extrapolation "
         "is claimed and the error bar is the spread of the levels. The least-squares column fits "

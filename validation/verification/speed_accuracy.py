@@ -5,7 +5,7 @@ each case turns one knob of the reduced 10 m/s cut (mesh level, implicit steps p
 tolerance, explicit CFL, remesh cadence, formulation) away from the base case, the mesh level
 h_min 0.008 mm with every default. For every case and output (steady F_c and F_f) it gives
 
-* the **error against the converged reference**: the Richardson extrapolation (``richardson.py``,
+* the **error against the converged reference**: the Richardson extrapolation (:mod:`pfem_skfem.verify.richardson`,
   Celik et al. 2008) of the mesh levels of the same scheme, finest three finished; without a
   monotone convergence there is no extrapolation and the finest level stands in (said on the page);
 * the **knob's own error**: against the most accurate value of that knob in the study (the finest
@@ -37,7 +37,6 @@ from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent))  # validation/: common.py
-sys.path.insert(0, str(HERE))  # richardson.py, this script's neighbour
 from common import RESULTS  # noqa: E402
 
 #: knob (the grid key's name in the case name) -> (label, which value is the most accurate, the
@@ -103,7 +102,7 @@ def cases(rows: list[dict]) -> list[dict]:
 def references(cs: list[dict]) -> dict:
     """Per scheme and output: the converged reference (Richardson over the mesh levels) with how it
     was obtained. ``{(scheme, output): {"value", "method", "order", "levels"}}``."""
-    from richardson import richardson
+    from pfem_skfem.verify import richardson
 
     ref = {}
     for scheme in ("explicit", "implicit"):
