@@ -7,7 +7,8 @@ The short API a notebook needs::
 
 Subpackages, from the bottom up (imports run downwards only): :mod:`~pfem_skfem.material`,
 :mod:`~pfem_skfem.fem`, :mod:`~pfem_skfem.contact`, :mod:`~pfem_skfem.pfem`,
-:mod:`~pfem_skfem.integrators`, :mod:`~pfem_skfem.io`, :mod:`~pfem_skfem.cutting`.
+:mod:`~pfem_skfem.integrators`, :mod:`~pfem_skfem.io`, :mod:`~pfem_skfem.cutting`,
+:mod:`~pfem_skfem.verify` (solution verification, imported on demand).
 
 Units everywhere inside the package: mm, s, N, MPa, K, t/mm³, mJ.
 See ``docs/ARCHITECTURE.md`` for the array conventions shared by all modules.

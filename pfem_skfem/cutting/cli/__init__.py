@@ -1,4 +1,5 @@
-"""The ``pfem-skfem`` command: :mod:`.commands` (run, resume, check, plan, plot) and :mod:`.study`."""
+"""The ``pfem-skfem`` command: :mod:`.commands` (run, resume, check, plan, plot), :mod:`.study`
+and :mod:`.verify`."""
 
 from .commands import main
 

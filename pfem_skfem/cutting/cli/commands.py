@@ -34,7 +34,8 @@ DESCRIPTION = """\
   pfem-skfem resume DIR      continue an interrupted run from its checkpoint
   pfem-skfem plot DIR        redraw the force and field plots of a saved run
   pfem-skfem plan SCENE      predict each scheme's cost from seconds of calibration, recommend one
-  pfem-skfem study FILE      run a study file of cases on dask.distributed (resumable)"""
+  pfem-skfem study FILE      run a study file of cases on dask.distributed (resumable)
+  pfem-skfem verify SCENE    error bars of the outputs from mesh levels, a mesh to recommend"""
 
 EPILOG = "exit codes:\n" + "\n".join(f"  {code:<4} {text}" for code, text in EXIT_CODES.items())
 
@@ -94,6 +95,8 @@ def _parser() -> argparse.ArgumentParser:
     n.add_argument("--json", action="store_true", help="print the plan as JSON")
     from .study import add_parser as add_study
     add_study(sub)
+    from .verify import add_parser as add_verify
+    add_verify(sub, EPILOG)
     return p
 
 
@@ -132,6 +135,9 @@ def main(argv: list[str] | None = None) -> int:
     if args.command == "study":
         from .study import command as study_command
         return study_command(args)
+    if args.command == "verify":
+        from .verify import command as verify_command
+        return verify_command(args)
     from ..planning import OutOfMemory, TooLong
     from ..run import RunFailure, RunFolderError, RunTerminated
     from ..scene import SceneError

@@ -26,7 +26,8 @@ from .case import (THREAD_ENV, adopt_case, case_change, case_state, checked_case
 from .file import Study, StudyError, load_study
 from .table import collect, estimate_case, read_table, write_tables
 
-__all__ = ["adopt_rows", "open_study", "plan", "run_study", "select_cases"]
+__all__ = ["adopt_rows", "open_study", "plan", "prepare_study", "run_study", "select_cases",
+           "start_client"]
 
 
 def open_study(source: str | Path, out: str | Path | None = None, *,
@@ -52,12 +53,23 @@ def open_study(source: str | Path, out: str | Path | None = None, *,
         return study, folder
     study = load_study(source)
     folder = Path(out) if out is not None else Path("runs") / study.name
+    return study, prepare_study(study, folder, rerun_changed=rerun_changed, write=write)
+
+
+def prepare_study(study: Study, folder: str | Path, *, rerun_changed: bool = False,
+                  write: bool = True) -> Path:
+    """Make (or check) the folder of a study read from its file or built in code (``pfem-skfem
+    verify`` builds one per verification): refuse the cases an earlier version of it changed
+    (unless ``rerun_changed``, which clears them), write ``study.toml`` and prepare every case
+    folder; return the folder. The refusals and ``write=False`` are those of
+    :func:`open_study`."""
+    folder = Path(folder)
     if folder.exists() and not folder.is_dir():
         raise StudyError(f"--out {str(folder)!r} is a file, not a folder")
     changed = [(case, why) for case in study.cases
                if (why := case_change(folder / "cases" / case.name, case.scene, case.scheme))]
     if not write:
-        return study, folder
+        return folder
     if changed and not rerun_changed:
         listing = "; ".join(f"{case.name}: {why}" for case, why in changed[:5])
         more = f"; and {len(changed) - 5} more" if len(changed) > 5 else ""
@@ -70,7 +82,7 @@ def open_study(source: str | Path, out: str | Path | None = None, *,
     (folder / "study.toml").write_text(study.text)
     for case in study.cases:
         prepare_case(folder / "cases" / case.name, case.name, case.scene, case.scheme, case.overrides)
-    return study, folder
+    return folder
 
 
 def _cases_from_folder(folder: Path):
@@ -158,7 +170,10 @@ def plan(study: Study, folder: Path) -> list[dict]:
     return rows
 
 
-def _start_client(scheduler: str | None, workers: int | None):
+def start_client(scheduler: str | None = None, workers: int | None = None):
+    """A dask ``(client, cluster)``: connected to ``scheduler`` (cluster None), or on a new
+    LocalCluster of ``workers`` single-threaded processes (default one per core); close both
+    when done. :func:`run_study` starts its own unless it is given a client."""
     from dask.distributed import Client, LocalCluster
 
     if scheduler:
@@ -175,14 +190,17 @@ def _start_client(scheduler: str | None, workers: int | None):
 
 def run_study(study: Study, folder: Path, *, scheduler: str | None = None, workers: int | None = None,
               retry_failed: bool = False, progress: bool = True,
-              order: str = "longest") -> list[dict]:
+              order: str = "longest", client=None) -> list[dict]:
     """Run every case not done yet; return the rows of the results table (every case folder of
     the study folder, also those ``study`` does not select).
 
     Cases run as ``Client.submit`` tasks in order of their estimated cost: ``order="longest"``
     first (the study ends with the short ones, which balances the workers) or ``"shortest"`` first
     (the most cases finished when the time available is shorter than the study). The bar's ETA is
-    the cases' own estimates divided over the workers."""
+    the cases' own estimates divided over the workers. With ``client`` (a
+    ``dask.distributed.Client``, e.g. of :func:`start_client`) the cases run on it and it is left
+    open, so that a caller running a study in stages pays for one cluster only."""
+    own = client is None
     if order not in ("longest", "shortest"):
         raise StudyError(f"order = {order!r} must be 'longest' or 'shortest'")
     from dask.distributed import as_completed
@@ -199,7 +217,7 @@ def run_study(study: Study, folder: Path, *, scheduler: str | None = None, worke
     if not todo:
         write_tables(folder, rows)
         return rows
-    client, cluster = _start_client(scheduler, workers)
+    client, cluster = start_client(scheduler, workers) if own else (client, None)
     try:
         n_workers = max(len(client.scheduler_info().get("workers", {})), 1)
         if progress:
@@ -235,7 +253,8 @@ def run_study(study: Study, folder: Path, *, scheduler: str | None = None, worke
         logging.getLogger("distributed").setLevel(logging.CRITICAL)
         raise
     finally:
-        client.close()
-        if cluster is not None:
-            cluster.close()
+        if own:
+            client.close()
+            if cluster is not None:
+                cluster.close()
     return rows
