@@ -4,10 +4,11 @@ Like scikit-fem's ``tests/test_examples.py``: each tutorial computes at module l
 the numbers it teaches in a ``key_numbers`` dict; here it is run in-process as a script
 (``runpy.run_path(..., run_name="__main__")``, so its plots are drawn too) with
 ``PFEM_TUTORIAL_QUICK=1``, and those numbers are checked against their closed forms or references
-with tolerances justified beside each check. One process for all six (≈ 15 s) shares the compiled
-kernels instead of loading them six times.
+with tolerances justified beside each check. One process for all seven (≈ 25 s) shares the compiled
+kernels instead of loading them seven times.
 """
 
+import json
 import math
 import pathlib
 import runpy
@@ -166,3 +167,29 @@ def test_06_orthogonal_cut(tmp_path, monkeypatch):
     assert set(k["study_steady"]) == {500, 1000}
     for fc_n, _ in k["study_steady"].values():
         assert 0.5 * fc_paper < fc_n < 1.5 * fc_paper
+
+
+def test_07_solution_verification(tmp_path, monkeypatch):
+    k = run_tutorial("07_solution_verification", tmp_path, monkeypatch, 1)
+    # the made-up sequence 180 + 900 h at R = √2: closed-form order and limit, to round-off
+    # (ε ≈ 1.5 of values ≈ 184: cond ≈ 1e2, so 1e-12 is a hundred times the round-off bound)
+    assert abs(k["synthetic_order"] - 1.0) < 1e-12
+    assert abs(k["synthetic_extrapolated"] - 180.0) < 1e-10
+    # order 1 is the formal order (F_s 1.25), order 2 is not (F_s 3); both bars hold the error
+    assert k["synthetic_fs"] == {1.0: 1.25, 2.0: 3.0} and k["synthetic_bar_covers"]
+    # quick mode: the demo's mesh and the two coarser √2 levels (k = +3 is refused by the bounds)
+    np.testing.assert_allclose(k["levels_h_min_mm"], [0.01, 0.01 * math.sqrt(2), 0.02],
+                               rtol=1e-15)
+    assert all(c > 0 for c in k["levels_cpu_s_per_mm"])
+    # the finest level's values are its own run's summary
+    summary = json.loads((pathlib.Path(k["folder"]) / "cases" / k["finest_case"] / "run"
+                          / "summary.json").read_text())
+    assert k["outputs"]["Fc_N_per_mm"]["value"] == summary["steady"]["Fc_N_per_mm"]
+    assert k["outputs"]["Tmax_K"]["value"] == summary["max_temperature_K"]
+    for key in ("Fc_N_per_mm", "Ff_N_per_mm", "Tmax_K"):
+        assert math.isfinite(k["outputs"][key]["error_bar"]) and k["outputs"][key]["error_bar"] > 0
+    # 0.012 mm forms no chip: no value, and no recommendation within 2 % on so short a cut
+    assert k["outputs"]["chip_thickness_mm"]["value"] is None
+    assert k["recommended"]["h_min_mm"] is None and "no level meets 2 %" in k["recommended"]["reason"]
+    # the implicit step check ran the finest level at twice 2500 steps per mm
+    assert k["step_check"]["state"] == "done" and k["step_check"]["steps_per_mm"] == 5000.0
