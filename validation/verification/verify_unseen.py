@@ -113,7 +113,24 @@ def check(name: str, scene, out: Path, levels: int, workers: int | None) -> dict
     else:
         summary = run_scene(finer_scene, finer_dir, progress=False, overwrite=True)
     result = {"scene": name, "finest_k": k_f, "finer_h_min_mm": finer_scene.mesh.h_min_mm,
-              "stopped": report["stopped"], "recommended": report["recommended"], "outputs": {}}
+              "stopped": report["stopped"], "recommended": report["recommended"], "outputs": {},
+              "levels": []}
+    # every level's values with what the scene is, for the error model of `plan`
+    # (validation/verification/error_model.py): the levels of the verification and the finer run
+    about = {"scene": name, "scheme": report["scheme"], "speed_m_s": scene.cut.speed_m_s,
+             "depth_mm": scene.cut.depth_mm, "tip_radius_mm": scene.tool_section.radius_mm,
+             "rake_deg": scene.tool_section.rake_angle_deg, "material": _material_of(scene)}
+    for r in done:
+        for short in OUTPUTS:
+            key = ALL[short].key
+            result["levels"].append({**about, "h_min_mm": r["h_min_mm"], "run": f"k={r['k']:+d}",
+                                     "output": key, "value": r["outputs"].get(key),
+                                     "extrapolated": report["outputs"][key]["extrapolated"]})
+    for short in OUTPUTS:
+        key = ALL[short].key
+        result["levels"].append({**about, "h_min_mm": finer_scene.mesh.h_min_mm, "run": "finer",
+                                 "output": key, "value": output_value(summary, key),
+                                 "extrapolated": report["outputs"][key]["extrapolated"]})
     for short in OUTPUTS:
         key = ALL[short].key
         o = report["outputs"][key]
@@ -127,6 +144,16 @@ def check(name: str, scene, out: Path, levels: int, workers: int | None) -> dict
                 row["extrapolated_off_bars"] = abs(o["extrapolated"] - fine) / o["error_bar"]
         result["outputs"][key] = row
     return result
+
+
+def _material_of(scene) -> str:
+    """The material by its Johnson–Cook flow stress constants (A, B in MPa; n, C, m)."""
+    jc = scene.material()
+    return f"JC A={jc.A:g} B={jc.B:g} n={jc.n:g} C={jc.C:g} m={jc.m:g}"
+
+
+LEVEL_COLUMNS = ["scene", "scheme", "speed_m_s", "depth_mm", "tip_radius_mm", "rake_deg", "material",
+                 "h_min_mm", "run", "output", "value", "extrapolated"]
 
 
 def _num(x, d=4):
@@ -196,6 +223,11 @@ def main(argv=None) -> int:
             for key, o in res["outputs"].items():
                 w.writerow([res["scene"], key, o["value"], o["error_bar"], o["convergence"],
                             o["extrapolated"], o["finer"], res["finer_h_min_mm"], o["within"]])
+    with open(page.with_name("verify_unseen_levels.csv"), "w", newline="") as fh:
+        w = csv.DictWriter(fh, LEVEL_COLUMNS)
+        w.writeheader()
+        for res in results:
+            w.writerows(res["levels"])
     print(text)
     print(f"wrote {page}", file=sys.stderr)
     return 0
