@@ -12,8 +12,12 @@ import math
 import pathlib
 import runpy
 
-import numpy as np
-import pytest
+import matplotlib
+
+matplotlib.use("Agg")  # before pyplot is imported: the tutorials draw headless here
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
 
 TUTORIALS = pathlib.Path(__file__).resolve().parents[1] / "tutorials"
 # AISI 4340 of the paper's Tables 1–2, written out so the checks do not read the code they test
@@ -23,15 +27,33 @@ MU = E / (2 * (1 + NU))
 
 
 def run_tutorial(name, tmp_path, monkeypatch, n_figures):
-    """Run tutorials/<name>.py as a script in tmp_path; return its ``key_numbers``."""
+    """Run tutorials/<name>.py as a script in tmp_path; return its ``key_numbers``.
+
+    The tutorials' figure convention: each figure is drawn in the cell of the section it belongs
+    to, written as a PNG and left open (Jupyter shows it under that cell, sphinx-gallery's scraper
+    captures it there), so after the run exactly ``n_figures`` figures are open.
+    """
     monkeypatch.setenv("PFEM_TUTORIAL_QUICK", "1")
     monkeypatch.setenv("PFEM_TUTORIAL_OUT", str(tmp_path))
     monkeypatch.setenv("MPLBACKEND", "Agg")
     monkeypatch.setenv("PYVISTA_OFF_SCREEN", "true")
     monkeypatch.chdir(tmp_path)
-    scope = runpy.run_path(str(TUTORIALS / f"{name}.py"), run_name="__main__")
+    plt.close("all")
+    try:
+        scope = runpy.run_path(str(TUTORIALS / f"{name}.py"), run_name="__main__")
+        assert len(plt.get_fignums()) == n_figures, plt.get_fignums()
+    finally:
+        plt.close("all")
     assert len(list(tmp_path.glob("**/*.png"))) >= n_figures, sorted(tmp_path.glob("**/*.png"))
     return scope["key_numbers"]
+
+
+def test_tutorial_lines_fit_in_100_columns():
+    """Code and prose wrap at 100 characters (a Markdown table row cannot wrap: it is exempt)."""
+    long = [f"{path.name}:{k}" for path in sorted(TUTORIALS.glob("[0-9][0-9]_*.py"))
+            for k, line in enumerate(path.read_text().splitlines(), 1)
+            if len(line) > 100 and not line.startswith("# |")]
+    assert not long
 
 
 def rel(a, b):

@@ -12,18 +12,20 @@
 #   history with `drive` and read the Kirchhoff stress, plastic strain and plastic heat source;
 # * call `return_mapping` and `spatial_tangent` directly on many points at once.
 #
-# Units: mm, s, N, MPa, K (docs/physics.md §2). Runs headless in a couple of seconds; run as a script
-# (or in a notebook) it writes the figure to the directory in `$PFEM_TUTORIAL_OUT` (default: the
-# current directory). The numbers it teaches are collected in `key_numbers`, which
+# Units: mm, s, N, MPa, K (docs/physics.md §2). Runs headless in a couple of seconds; run as a
+# script (or in a notebook) it draws its figure where it is made, leaves it open (a notebook shows
+# it under its cell) and writes it to the directory in `$PFEM_TUTORIAL_OUT` (default: the current
+# directory). The numbers it teaches are collected in `key_numbers`, which
 # `tests/test_tutorials.py` checks against their closed forms.
 
 # %%
 import os
+import sys
 
 import matplotlib
 
-if not os.environ.get("DISPLAY") and not os.environ.get("MPLBACKEND"):
-    matplotlib.use("Agg")              # headless: write PNGs, never open a window
+if "ipykernel" not in sys.modules:       # a script run: draw into files, never open windows
+    matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
@@ -33,7 +35,8 @@ out_dir = os.environ.get("PFEM_TUTORIAL_OUT", ".")
 os.makedirs(out_dir, exist_ok=True)
 mat = AISI_4340
 print(mat)
-print(f"mu = {mat.mu:.1f} MPa, kappa = {mat.kappa:.1f} MPa, diffusivity = {mat.diffusivity:.2f} mm²/s")
+print(f"mu = {mat.mu:.1f} MPa, kappa = {mat.kappa:.1f} MPa, "
+      f"diffusivity = {mat.diffusivity:.2f} mm²/s")
 
 # %% [markdown]
 # ## 1. The Johnson–Cook flow stress
@@ -58,14 +61,16 @@ def plot_flow_stress(path):
     ax2.legend()
     fig.tight_layout()
     fig.savefig(path, dpi=100)
-    plt.close(fig)
     print("wrote", path)
+    return fig
 
 
 for rate, T in [(0.0, 293.0), (1e5, 293.0), (1e5, 900.0)]:
     print(f"σ_JC(ε=0.5, ė={rate:g}, T={T:g}) = {mat.flow_stress(0.5, rate, T):.1f} MPa")
 # the static curve at room temperature is A + B εⁿ: 792 + 510 · 0.5^0.26 = 1217.9 MPa
 sigma_static_half = float(mat.flow_stress(0.5, 0.0, mat.T_room))
+if __name__ == "__main__":
+    plot_flow_stress(os.path.join(out_dir, "01_flow_stress.png"))
 
 # %% [markdown]
 # ## 2. Simple shear through the return mapping
@@ -142,10 +147,6 @@ c = spatial_tangent(res, mat)
 print("irreducible moduli of point 0 [GPa]:\n", np.round(c[0] / 1e3, 2))
 c_mix = spatial_tangent(res, mat, "mixed", pressure=res.cauchy[:, :2].mean(axis=1))
 print("mixed moduli of point 0 [GPa]:\n", np.round(c_mix[0] / 1e3, 2))
-
-# %%
-if __name__ == "__main__":
-    plot_flow_stress(os.path.join(out_dir, "01_flow_stress.png"))
 
 # %% [markdown]
 # ## Exercises

@@ -27,9 +27,10 @@
 #   measure how fast each formulation converges;
 # * inspect the pressure field that the mixed element gives you for free.
 #
-# Settings: `PFEM_TUTORIAL_QUICK=1` uses fewer meshes; run as a script, it writes its figures to
-# the folder named by `PFEM_TUTORIAL_OUT` (default: the current directory). The numbers it
-# teaches are collected in `key_numbers`, which `tests/test_tutorials.py` checks.
+# Settings: `PFEM_TUTORIAL_QUICK=1` uses fewer meshes. Each figure is drawn in the section it
+# belongs to and left open (a notebook shows it under its cell); run as a script, it also writes
+# its figures to the folder named by `PFEM_TUTORIAL_OUT` (default: the current directory). The
+# numbers it teaches are collected in `key_numbers`, which `tests/test_tutorials.py` checks.
 
 # %%
 import importlib.util
@@ -39,8 +40,8 @@ import sys
 
 import matplotlib
 
-if not (hasattr(sys, "ps1") or "ipykernel" in sys.modules):
-    matplotlib.use("Agg")  # non-interactive: write PNGs, never open a window
+if "ipykernel" not in sys.modules:       # a script run: draw into files, never open windows
+    matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
@@ -136,8 +137,11 @@ def plot_convergence(path):
     ax2.set_title("convergence of the mixed element")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
-    plt.close(fig)
+    return fig
 
+
+if __name__ == "__main__":
+    plot_convergence(OUT / "02_volumetric_locking_convergence.png")
 
 # %% [markdown]
 # ## The pressure field
@@ -173,10 +177,11 @@ def plot_pressure(path):
         ax.set_aspect("equal")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
-    if matplotlib.get_backend().lower() != "agg":
-        plt.show()
-    plt.close(fig)
+    return fig
 
+
+if __name__ == "__main__":
+    plot_pressure(OUT / "02_volumetric_locking_pressure.png")
 
 # the numbers this tutorial is about (tests/test_tutorials.py checks them)
 key_numbers = {
@@ -189,11 +194,6 @@ key_numbers = {
     "pressure_irreducible_range": float(np.ptp(p_irr)),
     "pressure_mixed_range": float(np.ptp(p_mixed)),
 }
-
-# %%
-if __name__ == "__main__":
-    plot_convergence(OUT / "02_volumetric_locking_convergence.png")
-    plot_pressure(OUT / "02_volumetric_locking_pressure.png")
 
 # %% [markdown]
 # ## Exercises

@@ -11,10 +11,10 @@
 # # Explicit or implicit? Time steps, cost and accuracy
 #
 # The toolkit has two time integrators for the same discrete equations (paper Sect. 3):
-# the **explicit** central-difference scheme with lumped mass (`pfem_skfem.integrators.explicit`), cheap per
-# step but only conditionally stable, and the **implicit** trapezoidal rule with a monolithic u–p
-# Newton (`pfem_skfem.integrators.implicit`), unconditionally stable for linear problems but with a sparse
-# factorization per Newton iteration.
+# the **explicit** central-difference scheme with lumped mass
+# (`pfem_skfem.integrators.explicit`), cheap per step but only conditionally stable, and the
+# **implicit** trapezoidal rule with a monolithic u–p Newton (`pfem_skfem.integrators.implicit`),
+# unconditionally stable for linear problems but with a sparse factorization per Newton iteration.
 #
 # It illustrates how to:
 #
@@ -27,9 +27,10 @@
 # * check the period errors of both schemes on a one-degree-of-freedom oscillator against the
 #   closed forms ωh / (2 asin(ωh/2)) (central difference) and ωh / (2 atan(ωh/2)) (trapezoidal).
 #
-# Settings: `PFEM_TUTORIAL_QUICK=1` uses a coarser mesh, a shorter run and fewer step sizes; run
-# as a script, it writes its figures to the folder named by `PFEM_TUTORIAL_OUT` (default: the
-# current directory). The numbers it teaches are collected in `key_numbers`, which
+# Settings: `PFEM_TUTORIAL_QUICK=1` uses a coarser mesh, a shorter run and fewer step sizes. Each
+# figure is drawn in the section it belongs to and left open (a notebook shows it under its cell);
+# run as a script, it also writes its figures to the folder named by `PFEM_TUTORIAL_OUT` (default:
+# the current directory). The numbers it teaches are collected in `key_numbers`, which
 # `tests/test_tutorials.py` checks against their closed forms.
 
 # %%
@@ -40,8 +41,8 @@ import time
 
 import matplotlib
 
-if not (hasattr(sys, "ps1") or "ipykernel" in sys.modules):
-    matplotlib.use("Agg")  # non-interactive: write PNGs, never open a window
+if "ipykernel" not in sys.modules:       # a script run: draw into files, never open windows
+    matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter  # noqa: E402
 import numpy as np  # noqa: E402
@@ -199,8 +200,11 @@ def plot_cost_vs_accuracy(path):
     ax2.legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
-    plt.close(fig)
+    return fig
 
+
+if __name__ == "__main__":
+    plot_cost_vs_accuracy(OUT / "03_cost_vs_accuracy.png")
 
 # %% [markdown]
 # ## Period error on a single-DOF oscillator
@@ -278,8 +282,11 @@ def plot_period_error(path):
     ax.legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
-    plt.close(fig)
+    return fig
 
+
+if __name__ == "__main__":
+    plot_period_error(OUT / "03_period_error.png")
 
 # the numbers this tutorial is about (tests/test_tutorials.py checks them)
 key_numbers = {
@@ -293,11 +300,6 @@ key_numbers = {
     "period_ratio_explicit": [float(v) for v in meas["explicit"]],  # ωh/(2 asin(ωh/2))
     "period_ratio_implicit": [float(v) for v in meas["implicit"]],  # ωh/(2 atan(ωh/2))
 }
-
-# %%
-if __name__ == "__main__":
-    plot_cost_vs_accuracy(OUT / "03_cost_vs_accuracy.png")
-    plot_period_error(OUT / "03_period_error.png")
 
 # %% [markdown]
 # ## What to take away

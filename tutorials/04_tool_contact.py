@@ -25,9 +25,10 @@
 # * see how the penalty penetration shrinks with the penalty scale, and what it costs in force.
 #
 # Environment: `PFEM_TUTORIAL_OUT` (directory for the PNGs a script run writes, default `.`),
-# `PFEM_TUTORIAL_QUICK=1` (coarser mesh, fewer implicit steps). Runs in a few seconds. The numbers
-# it teaches are collected in `key_numbers`, which `tests/test_tutorials.py` checks against the
-# elastic solution.
+# `PFEM_TUTORIAL_QUICK=1` (coarser mesh, fewer implicit steps). Runs in a few seconds. Each figure
+# is drawn in the section it belongs to and left open (a notebook shows it under its cell). The
+# numbers it teaches are collected in `key_numbers`, which `tests/test_tutorials.py` checks against
+# the elastic solution.
 
 # %%
 import os
@@ -50,7 +51,7 @@ from pfem_skfem.contact import Region, Tool
 
 OUT = os.environ.get("PFEM_TUTORIAL_OUT", ".")
 QUICK = os.environ.get("PFEM_TUTORIAL_QUICK", "0") == "1"
-INTERACTIVE = "ipykernel" in sys.modules
+os.makedirs(OUT, exist_ok=True)
 
 # %% [markdown]
 # ## 1. The tool: regions, signed distance, normals
@@ -69,7 +70,6 @@ tool = Tool.from_cut(height=0.5, depth_of_cut=0.1, x_tip=1.0, rake_angle=0.0, fl
 n_grid = 121 if QUICK else 301
 X, Y = np.meshgrid(np.linspace(0.85, 1.15, n_grid), np.linspace(0.30, 0.55, n_grid))
 g, region, normal, q = tool.closest(np.stack([X, Y], axis=-1))
-
 
 
 def plot_tool_regions(path):
@@ -96,9 +96,11 @@ def plot_tool_regions(path):
     fig.colorbar(cs, ax=ax, label="signed distance g (mm), < 0 inside")
     ax.set(aspect="equal", xlabel="x (mm)", title="signed distance to the tool")
     fig.savefig(path, dpi=110)
-    if not INTERACTIVE:
-        plt.close(fig)
+    return fig
 
+
+if __name__ == "__main__":
+    plot_tool_regions(os.path.join(OUT, "04_tool_regions.png"))
 
 # The normal is the gradient of g: check it by finite differences on the grid.
 dgdy, dgdx = np.gradient(g, Y[:, 0], X[0])
@@ -119,9 +121,9 @@ print(f"|∇g − n| on the grid: median {grad_error_median:.1e} (large only alo
 # Both read the friction history from the start-of-step state only.
 #
 # The test case: an elastic block L × H = 1 × 0.5 mm, held at its left edge in x and on rollers at
-# its bottom, pushed by the rake face by δ = 1 µm along a smooth ramp over 4 µs (≈ 20 wave transits:
-# quasi-static), then held. The exact small-strain answer is uniform uniaxial stress in plane strain:
-# F = E/(1 − ν²)·δ/L·H.
+# its bottom, pushed by the rake face by δ = 1 µm along a smooth ramp over 4 µs (≈ 20 wave
+# transits: quasi-static), then held. The exact small-strain answer is uniform uniaxial stress in
+# plane strain: F = E/(1 − ν²)·δ/L·H.
 
 # %%
 ELASTIC = AISI_4340.replace(A=1e9, B=0.0, C=0.0)       # never yields at these strains
@@ -218,8 +220,11 @@ def plot_pushed_block(path):
     axes[1].set(xlabel="t (µs)", ylabel="max penetration / h_min",
                 title="penetration (explicit: 0)", ylim=(1e-8, 1))
     fig.savefig(path, dpi=110)
-    if not INTERACTIVE:
-        plt.close(fig)
+    return fig
+
+
+if __name__ == "__main__":
+    plot_pushed_block(os.path.join(OUT, "04_pushed_block.png"))
 
 
 # the numbers this tutorial is about (tests/test_tutorials.py checks them)
@@ -232,12 +237,6 @@ key_numbers = {
     "F_penalty_closed_form": {f"implicit, penalty s = {k:g}": v for k, v in F_penalty.items()},
     "h_min": h_min,
 }
-
-# %%
-if __name__ == "__main__":
-    os.makedirs(OUT, exist_ok=True)
-    plot_tool_regions(os.path.join(OUT, "04_tool_regions.png"))
-    plot_pushed_block(os.path.join(OUT, "04_pushed_block.png"))
 
 # %% [markdown]
 # ## Exercises
@@ -252,7 +251,8 @@ if __name__ == "__main__":
 #    it reaches μ while the edge slides and falls below μ when it sticks
 #    (`tests/test_contact_integration.py` does exactly this).
 # 4. **The tip.** Lower the block under the tip arc (y_c = 0.3 instead of −0.2) so that the arc
-#    indents its top-right corner. Which regions do the contact nodes report (`contact.last.region`)?
+#    indents its top-right corner. Which regions do the contact nodes report
+#    (`contact.last.region`)?
 # 5. **The first step.** A node pressed onto the tool by a steady force f reports m f/2 on its first
 #    contact step, then m f. Reproduce it on one triangle and explain it from the central-difference
 #    velocity v_{n+1} = v_{n+½} + h/2 a_{n+1} (see the docstring of `predictor_corrector`).

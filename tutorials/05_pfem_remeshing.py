@@ -15,8 +15,9 @@
 # particle cloud. It illustrates how to:
 #
 # * mesh a particle cloud with a **constrained** Delaunay triangulation whose boundary segments are
-#   the previous boundary (`pfem_skfem.pfem.remesh.constrained_delaunay`), and why an **alpha shape**
-#   adds mass across the gap between chip and workpiece (the purple elements of the paper's Fig. 1);
+#   the previous boundary (`pfem_skfem.pfem.remesh.constrained_delaunay`), and why an **alpha
+#   shape** adds mass across the gap between chip and workpiece (the purple elements of the paper's
+#   Fig. 1);
 # * **insert** particles at the integration points of plastically active elements and **remove**
 #   particles closer than the critical distance `h_min` (paper Eq. 76);
 # * **transfer** integration-point variables by closest-point projection (paper Fig. 2) and nodal
@@ -24,8 +25,9 @@
 # * check that the area (mass) is conserved to round-off over many remeshes.
 #
 # Environment: `PFEM_TUTORIAL_OUT` (directory for the PNGs a script run writes, default `.`),
-# `PFEM_TUTORIAL_QUICK=1` (fewer remeshes). Runs in a few seconds. The numbers it teaches are
-# collected in `key_numbers`, which `tests/test_tutorials.py` checks.
+# `PFEM_TUTORIAL_QUICK=1` (fewer remeshes). Runs in a few seconds. Each figure is drawn in the
+# section it belongs to and left open (a notebook shows it under its cell). The numbers it teaches
+# are collected in `key_numbers`, which `tests/test_tutorials.py` checks.
 
 # %%
 import logging
@@ -41,11 +43,12 @@ import numpy as np
 from scipy.spatial import Delaunay
 
 from pfem_skfem.pfem import boundary_loops, boundary_nodes, element_areas, polygon_area
-from pfem_skfem.pfem.remesh import (RemeshOptions, constrained_delaunay, critical_distance, mesh_polygon,
-                                    remesh)
+from pfem_skfem.pfem.remesh import (RemeshOptions, constrained_delaunay, critical_distance,
+                                    mesh_polygon, remesh)
 
 OUT = os.environ.get("PFEM_TUTORIAL_OUT", ".")
 QUICK = os.environ.get("PFEM_TUTORIAL_QUICK", "0") == "1"
+os.makedirs(OUT, exist_ok=True)
 logging.getLogger("pfem_skfem.pfem.remesh").setLevel(logging.WARNING)
 
 # %% [markdown]
@@ -148,7 +151,11 @@ def plot_cdt_vs_alpha(path):
         ax.set_ylim(0.15, 0.7)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
-    plt.close(fig)
+    return fig
+
+
+if __name__ == "__main__":
+    plot_cdt_vs_alpha(os.path.join(OUT, "05_cdt_vs_alpha.png"))
 
 
 # %% [markdown]
@@ -212,7 +219,11 @@ def plot_insert_remove_transfer(path):
         ax.set_ylim(0.1, 0.7)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
-    plt.close(fig)
+    return fig
+
+
+if __name__ == "__main__":
+    plot_insert_remove_transfer(os.path.join(OUT, "05_insert_remove_transfer.png"))
 
 
 # %% [markdown]
@@ -249,7 +260,11 @@ def plot_area_history(path):
     ax.set_title("area drift over repeated remeshing")
     fig.tight_layout()
     fig.savefig(path, dpi=120)
-    plt.close(fig)
+    return fig
+
+
+if __name__ == "__main__":
+    plot_area_history(os.path.join(OUT, "05_area_history.png"))
 
 
 # the numbers this tutorial is about (tests/test_tutorials.py checks them)
@@ -266,14 +281,6 @@ key_numbers = {
     "n_cycles": n_cycles,
     "cycles_max_rel_area_change": float(np.max(np.abs(rel_change))),
 }
-
-# %%
-if __name__ == "__main__":
-    os.makedirs(OUT, exist_ok=True)
-    plot_cdt_vs_alpha(os.path.join(OUT, "05_cdt_vs_alpha.png"))
-    plot_insert_remove_transfer(os.path.join(OUT, "05_insert_remove_transfer.png"))
-    plot_area_history(os.path.join(OUT, "05_area_history.png"))
-    print(f"figures written to {os.path.abspath(OUT)}")
 
 # %% [markdown]
 # ## Exercises

@@ -31,7 +31,8 @@
 # Environment: `PFEM_TUTORIAL_OUT` (output folder, default `./tutorial06_out`),
 # `PFEM_TUTORIAL_QUICK=1` (implicit only, 0.01 mm of travel: a few seconds). Without it the cut is
 # 0.1 mm long with both schemes plus a small time-step study: a few minutes on 2 cores. The plots
-# are drawn when it runs as a script (or in a notebook); the numbers it teaches are collected in
+# are drawn when it runs as a script (or in a notebook), each in the section it belongs to and left
+# open (a notebook shows it under its cell); the numbers it teaches are collected in
 # `key_numbers`, which `tests/test_tutorials.py` checks.
 
 # %%
@@ -65,10 +66,10 @@ SCHEMES = ("implicit",) if QUICK else ("implicit", "explicit")
 # %% [markdown]
 # ## 1. The scene: what a run models
 #
-# `load_scene` reads a TOML file and validates every key against `pfem_skfem.cutting.scene.loader.SCHEMA`
-# (type, unit in the key's name, allowed range, default). The shipped demo scene
-# (`demo_scene_path()`) comments every key; here is what each section declares and the values the
-# demo gives them. Keys the file leaves out take the schema defaults.
+# `load_scene` reads a TOML file and validates every key against
+# `pfem_skfem.cutting.scene.loader.SCHEMA` (type, unit in the key's name, allowed range, default).
+# The shipped demo scene (`demo_scene_path()`) comments every key; here is what each section
+# declares and the values the demo gives them. Keys the file leaves out take the schema defaults.
 
 # %%
 scene = load_scene(demo_scene_path())
@@ -109,9 +110,10 @@ for section, keys in scene.to_dict().items():
 # %%
 scene = scene.replace(
     cut={"travel_mm": TRAVEL},
-    output={"steady_window_mm": [0.6 * TRAVEL, TRAVEL],   # the demo's [0.05, 0.1] fits its 0.1 mm only
-            "frame_every_mm": TRAVEL / 4,                 # 5 VTK frames
-            "plots": False},                              # we draw the plots ourselves below
+    # the demo's window [0.05, 0.1] fits its own 0.1 mm of travel only
+    output={"steady_window_mm": [0.6 * TRAVEL, TRAVEL],
+            "frame_every_mm": TRAVEL / 4,       # 5 VTK frames
+            "plots": False},                    # we draw the plots ourselves below
 )
 print(f"travel {scene.cut.travel_mm} mm, steady window {scene.steady_window} mm, "
       f"V = {scene.speed:g} mm/s")
@@ -187,7 +189,7 @@ if not runs:
 
 # %%
 bad = scene.replace(scheme={"name": "implicit"},
-                 implicit={"max_iterations": 1, "max_cuts": 0})
+                    implicit={"max_iterations": 1, "max_cuts": 0})
 fail_dir = OUT / "failure_demo"
 _, fail_summary = run_cut(bad, fail_dir, must_succeed=False)
 if fail_summary is None:
@@ -204,8 +206,23 @@ else:
 # the mean contact force of the tool over the interval, F_c along the cut and F_f normal to it, N/mm
 # (per mm of thickness: plane strain, docs/physics.md §2), raw and causally low-pass filtered
 # (`output.filter_wavelength_mm`, the paper's Fig. 15). `output.read_forces` returns its columns.
+#
+# The package's own plot functions (`output.plot_forces`, `plot_mesh`, `plot_fields`) write a PNG
+# file and close their figure, so that a long run keeps none in memory; `show_png` puts such a file
+# on a figure of its own, shown here like the others.
 
 # %%
+def show_png(path):
+    """A figure showing the PNG file ``path`` pixel for pixel (left open, like the others)."""
+    img = plt.imread(path)
+    dpi = 100
+    fig = plt.figure(figsize=(img.shape[1] / dpi, img.shape[0] / dpi), dpi=dpi)
+    ax = fig.add_axes((0.0, 0.0, 1.0, 1.0))
+    ax.imshow(img)
+    ax.set_axis_off()
+    return fig
+
+
 def plot_force_histories(out):
     """Raw and filtered F_c and F_f of every run, and the package's own plot of the first."""
     fig, axes = plt.subplots(1, 2, figsize=(11, 4), sharex=True, constrained_layout=True)
@@ -220,16 +237,17 @@ def plot_force_histories(out):
         ax.set(xlabel="tool travel (mm)", ylabel="N/mm", title=name)
         ax.legend(fontsize=8)
     fig.savefig(out / "06_forces.png", dpi=110)
-    if not INTERACTIVE:
-        plt.close(fig)
 
     # the package's own plot, with the paper's values as dashed lines
     output.plot_forces(out / first / "forces.csv", out / f"06_forces_{first}.png",
                        window=scene.steady_window, paper={"Fc": 180.2, "Ff": 61.3},
                        paper_label="paper 10 m/s", title=f"{first}, demo mesh")
+    show_png(out / f"06_forces_{first}.png")
 
 
 first = next(iter(runs))
+if __name__ == "__main__":
+    plot_force_histories(OUT)
 
 # %% [markdown]
 # The summary's steady force is the mean of the raw samples over the steady window. The paper's
@@ -247,16 +265,17 @@ def steady(summary: dict) -> tuple[float, float]:
     return tuple(np.nan if st.get(k) is None else st[k] for k in ("Fc_N_per_mm", "Ff_N_per_mm"))
 
 
-print(f"{'scheme':9s} {'F_c N/mm':>8s} {'paper':>7s} {'F_f N/mm':>8s} {'paper':>7s} {'wall (s)':>9s}")
+print(f"{'scheme':9s} {'F_c N/mm':>8s} {'paper':>7s} {'F_f N/mm':>8s} {'paper':>7s} "
+      f"{'wall (s)':>9s}")
 for scheme, (run, summary) in runs.items():
     fc, ff = steady(summary)
     print(f"{scheme:9s} {fc:8.1f} {PAPER[scheme][0]:7.1f} {ff:8.1f} {PAPER[scheme][1]:7.1f} "
           f"{summary['wall_s']:9.1f}")
 print(f"Caveat: {TRAVEL} mm of travel on the demo mesh (spacing {scene.mesh.spacing_fine_mm} mm, "
       f"h_min {scene.mesh.h_min_mm} mm) is far from the paper's steady state (1 mm of travel, "
-      "h_min 0.004 mm, ~5700 particles): the chip is still forming, the feed force is still building "
-      "up (it comes from the tip and flank riding on the new surface), a coarse mesh is stiff (forces "
-      "come out high), and the filtered curve lags by about one filter wavelength "
+      "h_min 0.004 mm, ~5700 particles): the chip is still forming, the feed force is still "
+      "building up (it comes from the tip and flank riding on the new surface), a coarse mesh is "
+      "stiff (forces come out high), and the filtered curve lags by about one filter wavelength "
       f"({scene.output.filter_wavelength_mm} mm). Expect the right order of magnitude, not the "
       "paper's numbers.")
 
@@ -287,42 +306,50 @@ def plot_chip(out):
                                  tool=tool, zoom=zoom,
                                  title=f"{first}, travel {summary['travel_mm']:.3f} mm")
     print(f"fields drawn with {backend}")
+    for name in ("06_mesh.png", "06_mesh_whole.png", "06_fields.png"):
+        show_png(out / name)
 
 
 chip = summary["chip"]
 print(f"chip: {chip['particles_lifted']} particles lifted above the surface, highest point "
       f"{chip['max_height_mm']:.3f} mm (surface at {scene.workpiece.height_mm} mm), thickness "
-      + ("not yet measurable" if chip["thickness_mm"] is None else f"{chip['thickness_mm']:.3f} mm"))
+      + ("not yet measurable" if chip["thickness_mm"] is None
+         else f"{chip['thickness_mm']:.3f} mm"))
 print(f"{'maximum':22s} {'this run':>10s} {'paper (10 m/s, 1 mm)':>21s}")
 for label, key, paper in (("von Mises (MPa)", "max_von_mises_MPa", 1344.0),
                           ("temperature (K)", "max_temperature_K", 920.0),
                           ("plastic strain rate (1/s)", "max_strain_rate_1_s", 7e5)):
     print(f"{label:26s} {summary[key]:10.4g} {paper:17.4g}")
+if __name__ == "__main__":
+    plot_chip(OUT)
 
 # %% [markdown]
 # Every `output.frame_every_mm` the driver wrote a frame of the VTK series
 # `<out>/<scheme>/frames/frame.pvd`: open that file in ParaView to scrub through the cut (the
 # `.pvd` lists only complete frames, with the time in seconds), with `frames/tool.pvd` beside it
-# for the tool. The unit of every field is in the frame's field data (`unit:<name> [<unit>]`). Each `frame_*.vtu` is readable with
-# meshio (or `pyvista.read`); here is what the last one holds.
+# for the tool. The unit of every field is in the frame's field data (`unit:<name> [<unit>]`).
+# Each `frame_*.vtu` is readable with meshio (or `pyvista.read`); here is what the last one holds.
 
 # %%
 pvd = OUT / first / "frames" / "frame.pvd"
 datasets = ET.parse(pvd).getroot().find("Collection").findall("DataSet")
 last = pvd.parent / datasets[-1].get("file")
-print(f"{pvd}: {len(datasets)} frames; last {last.name} at t = {float(datasets[-1].get('timestep')):.3e} s")
+print(f"{pvd}: {len(datasets)} frames; last {last.name} "
+      f"at t = {float(datasets[-1].get('timestep')):.3e} s")
 mesh = meshio.read(last)
 print(f"  {len(mesh.points)} points, {sum(len(c.data) for c in mesh.cells)} triangles")
-print("  point data: " + ", ".join(f"{k}{list(v.shape[1:]) or ''}" for k, v in mesh.point_data.items()))
+print("  point data: "
+      + ", ".join(f"{k}{list(v.shape[1:]) or ''}" for k, v in mesh.point_data.items()))
 print("  cell data:  " + ", ".join(mesh.cell_data))
-print("  field data: " + ", ".join(f"{k} = {np.ravel(v)[0]:.4g}" for k, v in mesh.field_data.items()))
+print("  field data: "
+      + ", ".join(f"{k} = {np.ravel(v)[0]:.4g}" for k, v in mesh.field_data.items()))
 print(f"  check: max von Mises in the file {np.max(mesh.cell_data['von_mises'][0]):.1f} MPa")
 
 # %% [markdown]
 # ## 5. Which knobs trade speed for accuracy
 #
-# Every knob that trades one for the other is a scene key (docs/physics.md §1). What each costs and buys
-# (the paper's values in brackets):
+# Every knob that trades one for the other is a scene key (docs/physics.md §1). What each costs
+# and buys (the paper's values in brackets):
 #
 # | key | cost when made finer | what it buys |
 # |---|---|---|
@@ -350,13 +377,14 @@ print(f"  check: max von Mises in the file {np.max(mesh.cell_data['von_mises'][0
 study_travel = 0.006 if QUICK else 0.04
 study_steps = (500, 1000) if QUICK else (500, 1000, 2000)
 print(f"implicit, {study_travel} mm of travel:")
-print(f"{'steps/mm':>9s} {'steps':>6s} {'Newton/step':>11s} {'wall (s)':>9s} {'F_c N/mm':>8s} {'F_f N/mm':>8s}")
+print(f"{'steps/mm':>9s} {'steps':>6s} {'Newton/step':>11s} {'wall (s)':>9s} {'F_c N/mm':>8s} "
+      f"{'F_f N/mm':>8s}")
 study = {}
 for n in study_steps:
     sc = scene.replace(scheme={"name": "implicit"}, implicit={"steps_per_mm": float(n)},
-                    cut={"travel_mm": study_travel},
-                    output={"steady_window_mm": [0.5 * study_travel, study_travel],
-                            "frame_every_mm": study_travel})
+                       cut={"travel_mm": study_travel},
+                       output={"steady_window_mm": [0.5 * study_travel, study_travel],
+                               "frame_every_mm": study_travel})
     _, s = run_cut(sc, OUT / f"steps_{n}", must_succeed=QUICK)
     if s is None:
         continue
@@ -381,15 +409,11 @@ key_numbers = {
     "max_rel_area_change": {sch: sm["max_rel_area_change"] for sch, (_, sm) in runs.items()},
     "max_penetration_mm": {sch: sm["max_penetration_mm"] for sch, (_, sm) in runs.items()},
     "max_von_mises_MPa": {sch: sm["max_von_mises_MPa"] for sch, (_, sm) in runs.items()},
-    "particles": {sch: (sm["particles_start"], sm["particles_end"]) for sch, (_, sm) in runs.items()},
+    "particles": {sch: (sm["particles_start"], sm["particles_end"])
+                  for sch, (_, sm) in runs.items()},
     "failure_demo_failed": fail_summary is None,
     "study_steady": study,                             # steps/mm -> (F_c, F_f), N
 }
-
-# %%
-if __name__ == "__main__":
-    plot_force_histories(OUT)
-    plot_chip(OUT)
 
 # %% [markdown]
 # ## Exercises
@@ -406,14 +430,16 @@ if __name__ == "__main__":
 #    panel of `06_fields.png` with the mixed run (paper Sect. 7.5, Figs. 20–21).
 # 4. **Heat.** Turn `physics.thermal` off. How much does the cutting force rise without thermal
 #    softening, and how much wall time does the heat solve cost per step?
-# 5. **Speed.** Run 1 m/s and 30 m/s with both schemes (`cut.speed_m_s`; fix `implicit.steps_per_mm`).
-#    Which scheme is cheaper at each speed? The explicit step count per mm grows with V, the
-#    implicit one does not: estimate where they cross and compare with the paper's ~27 m/s.
+# 5. **Speed.** Run 1 m/s and 30 m/s with both schemes (`cut.speed_m_s`; fix
+#    `implicit.steps_per_mm`). Which scheme is cheaper at each speed? The explicit step count per
+#    mm grows with V, the implicit one does not: estimate where they cross and compare with the
+#    paper's ~27 m/s.
 # 6. **Failure and resume.** Make a run fail with a contact penalty far too soft to hold the
 #    workpiece back: `scene.replace(tool={"penalty_scale": 0.001, "penalty_floor_E_hmin": 0.0})`
 #    stops within about 20 implicit steps with `RunFailure: particle … lost through the tool: it is
 #    6.00e-03 mm inside (limit 5.00e-03 mm = h_min/2)` (fewer steps per mm, by contrast, do not make
 #    the demo fail: the implicit scheme is unconditionally stable and cuts a step that does not
 #    converge). Open `failure.vtu` and the last frames in ParaView to see where it went wrong, then
-#    interrupt a good run with Ctrl-C and continue it with `pfem_skfem.cutting.run.resume_run(out_dir)`.
-#    Why must the scene written as `scene.toml` be the one that ran (Sect. 1)?
+#    interrupt a good run with Ctrl-C and continue it with
+#    `pfem_skfem.cutting.run.resume_run(out_dir)`. Why must the scene written as `scene.toml` be
+#    the one that ran (Sect. 1)?
