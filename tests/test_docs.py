@@ -10,6 +10,7 @@ import os
 import re
 import subprocess
 import sys
+from html.parser import HTMLParser
 from pathlib import Path
 
 import pytest
@@ -91,19 +92,148 @@ def _has(module):
     return importlib.util.find_spec(module) is not None
 
 
-@pytest.mark.slow
-@pytest.mark.skipif(not all(_has(m) for m in ("sphinx", "sphinx_gallery", "numpydoc",
-                                              "myst_parser")),
-                    reason="the docs extra is not installed (pip install -e '.[docs]')")
-def test_sphinx_site_builds_without_warnings(tmp_path):
+DOCS_EXTRA = all(_has(m) for m in ("sphinx", "sphinx_gallery", "numpydoc", "myst_parser"))
+needs_docs = pytest.mark.skipif(not DOCS_EXTRA,
+                                reason="the docs extra is not installed (pip install -e '.[docs]')")
+
+# Where each tutorial's figures belong: {tutorial: {section heading: figures drawn in it}}. A
+# figure drawn at the end of a script (a `__main__` block after the last section) or collected in
+# a later cell lands in the wrong section and fails this.
+FIGURES_BY_SECTION = {
+    "01": {"1. The Johnson–Cook flow stress": 1},
+    "02": {"Convergence study": 1, "The pressure field": 1},
+    "03": {"Implicit runs with growing steps": 1, "Period error on a single-DOF oscillator": 1},
+    "04": {"1. The tool: regions, signed distance, normals": 1,
+           "2. One contact object for both integrators": 1},
+    "05": {"2. Constrained Delaunay vs alpha shape": 1, "4. Closest-point transfer": 1,
+           "5. Many remeshes: the area stays put": 1},
+    "06": {"3. Forces": 2, "4. The chip": 3},
+}
+
+
+def _gallery_hooks():
+    spec = importlib.util.spec_from_file_location("_gallery_hooks",
+                                                  ROOT / "docs" / "_gallery_hooks.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_conf_suppresses_no_warning_class():
+    """The -W build is only a check if no warning class is silenced."""
+    tree = ast.parse((ROOT / "docs" / "conf.py").read_text())
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Assign) and any(getattr(t, "id", None) == "suppress_warnings"
+                                                for t in node.targets):
+            assert isinstance(node.value, (ast.List, ast.Tuple)) and not node.value.elts, \
+                ast.unparse(node)
+
+
+@needs_docs
+def test_gallery_scripts_have_no_empty_code_block_and_no_markdown_heading(tmp_path):
+    """Sphinx-gallery reads each converted tutorial into the blocks it renders: no code block is
+    empty once its hidden lines are removed (the first one used to be), the code cells keep their
+    leading comments, and every heading is a reST title (a heading inside an included Markdown
+    file is one MyST cannot nest: "Document headings start at H2")."""
+    from sphinx_gallery.py_source_parser import remove_ignore_blocks, split_code_and_text_blocks
+
+    hooks = _gallery_hooks()
+    scripts = hooks.write_gallery_sources(tmp_path / "src")
+    assert len(scripts) == 6
+    for script in scripts:
+        _, blocks = split_code_and_text_blocks(str(script))
+        code = [remove_ignore_blocks(b.content) for b in blocks if b.type == "code"]
+        assert blocks[1].type == "code", script.name      # the docstring, then code
+        assert all(c.strip() for c in code), script.name
+        n_code_cells = sum(1 for kind, buf in hooks._cells(
+            (ROOT / "tutorials" / script.name.removeprefix("tutorial_")).read_text().splitlines())
+            if kind == "code" and "\n".join(buf).strip())
+        assert len(code) == n_code_cells, script.name
+    for md in (tmp_path / "src" / "md").glob("*.md"):
+        assert not re.search(r"^#{1,6} ", md.read_text(), flags=re.M), md.name
+
+
+@pytest.fixture(scope="module")
+def site(tmp_path_factory):
+    """The site, built once with -W --keep-going: (completed process, html folder)."""
+    if not DOCS_EXTRA:
+        pytest.skip("the docs extra is not installed (pip install -e '.[docs]')")
     env = dict(os.environ, PFEM_TUTORIAL_QUICK="1", MPLBACKEND="Agg", PYVISTA_OFF_SCREEN="true",
                PYTHONPATH=os.pathsep.join([str(ROOT)] + sys.path))
-    out = tmp_path / "html"
-    proc = subprocess.run([sys.executable, "-m", "sphinx", "-W", "-q", "-b", "html", str(ROOT / "docs"),
-                           str(out)], env=env, capture_output=True, text=True, timeout=600)
+    out = tmp_path_factory.mktemp("site") / "html"
+    proc = subprocess.run([sys.executable, "-m", "sphinx", "-W", "--keep-going", "-q", "-b", "html",
+                           str(ROOT / "docs"), str(out)], env=env, capture_output=True, text=True,
+                          timeout=900)
+    return proc, out
+
+
+class _Sections(HTMLParser):
+    """Gallery figures (``<img class="sphx-glr-…-img">``) and ``<pre>`` blocks (code or its
+    output) of a page, by the ``<h2>``/``<h3>`` heading they follow."""
+
+    def __init__(self):
+        super().__init__()
+        self.section, self.figures, self.code = None, {}, []
+        self._heading = self._pre = None
+        self._python = False
+
+    def handle_starttag(self, tag, attrs):
+        attrs = dict(attrs)
+        if tag in ("h2", "h3"):
+            self._heading = ""
+        elif tag == "img" and re.search(r"sphx-glr-(single|multi)-img", attrs.get("class") or ""):
+            self.figures[self.section] = self.figures.get(self.section, 0) + 1
+        elif tag == "div" and "highlight-Python" in (attrs.get("class") or ""):
+            self._python = True
+        elif tag == "pre":
+            self._pre = ""
+
+    def handle_endtag(self, tag):
+        if tag in ("h2", "h3") and self._heading is not None:
+            self.section, self._heading = self._heading.rstrip("¶ \n"), None
+        elif tag == "pre" and self._pre is not None:
+            self.code.append((self.section, self._python, self._pre))
+            self._pre, self._python = None, False
+
+    def handle_data(self, data):
+        if self._heading is not None:
+            self._heading += data
+        if self._pre is not None:
+            self._pre += data
+
+
+def _tutorial_page(out, k):
+    parser = _Sections()
+    parser.feed(next((out / "tutorials").glob(f"tutorial_{k}_*.html")).read_text())
+    return parser
+
+
+@pytest.mark.slow
+def test_sphinx_site_builds_without_warnings(site):
+    proc, out = site
     assert proc.returncode == 0, proc.stderr[-4000:]
+    warnings = [ln for ln in proc.stderr.splitlines() if "WARNING" in ln or "ERROR" in ln]
+    assert not warnings, "\n".join(warnings[:20])
     assert (out / "physics.html").is_file() and (out / "reference.html").is_file()
-    for k in range(1, 7):
-        page = next((out / "tutorials").glob(f"tutorial_0{k}_*.html"))
-        assert "sphx-glr-single-img" in page.read_text() or "sphx-glr-multi-img" in page.read_text()
     assert (out / "api" / "pfem_skfem.cutting.run.replot.html").is_file()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("k", sorted(FIGURES_BY_SECTION))
+def test_tutorial_figures_appear_in_the_section_that_draws_them(site, k):
+    _, out = site
+    page = _tutorial_page(out, k)
+    assert page.figures == FIGURES_BY_SECTION[k]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("k", sorted(FIGURES_BY_SECTION))
+def test_tutorial_pages_have_no_empty_code_block(site, k):
+    _, out = site
+    page = _tutorial_page(out, k)
+    assert any(python for _, python, _ in page.code)
+    assert all(text.strip() for _, _, text in page.code), \
+        [section for section, _, text in page.code if not text.strip()]
+    # the code shown is the tutorial's code, so it keeps its width
+    assert max(len(ln) for _, python, text in page.code if python
+               for ln in text.splitlines()) <= 100
