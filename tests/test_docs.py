@@ -69,7 +69,7 @@ def test_every_physics_reference_points_to_a_section():
     assert sections == set(range(1, 10))
     text = PHYSICS.read_text()
     for eq in ("Eq. 3a", "Eq. 4", "Eqs. 77–80", "Eq. 86", "Eq. 69", "Eq. 76", "Eqs. 88–92"):
-        assert eq in text
+        assert re.search(re.escape(eq) + r"(?![0-9])", text), eq     # "Eq. 4" is not "Eq. 47"
     cited, missing = 0, []
     files = [ROOT / "README.md"] + [p for folder in ("pfem_skfem", "tests", "tutorials", "validation",
                                                     "benchmarks", "docs")
@@ -86,6 +86,29 @@ def test_every_physics_reference_points_to_a_section():
                 if n not in sections:
                     missing.append(f"{path.name}: §{n}")
     assert cited > 40 and not missing
+
+
+def test_physics_equations_are_latex_numbered_as_the_paper_numbers_them():
+    """Every displayed equation of the physics page is LaTeX ($$ … $$) with a MyST target and one
+    \tag: the paper's number, or T1, T2, … in order for the displays the paper does not number.
+    No prose maths is left outside the math markup."""
+    text = PHYSICS.read_text()
+    displays = re.findall(r"^ *\(([\w-]+)\)=\n *\$\$(.*?)\$\$", text, flags=re.M | re.S)
+    assert len(displays) == text.count("$$") // 2 > 30      # a target before every display
+    tags = []
+    for label, tex in displays:
+        tag = re.findall(r"\\tag\{([^}]*)\}", tex)
+        assert len(tag) == 1, label
+        tags.append(tag[0])
+        assert label == "eq-" + tag[0].split(",")[0].lower(), (label, tag[0])
+        # Sphinx wraps a display holding \\ in a split environment, where \tag is an error
+        assert "\\\\" not in tex, label
+        assert re.fullmatch(r"T\d+|\d{1,2}[a-c]?(, [a-c])?", tag[0]), tag[0]
+    assert len(set(tags)) == len(tags)
+    ours = [t for t in tags if t.startswith("T")]
+    assert ours == [f"T{k}" for k in range(1, len(ours) + 1)]
+    prose = re.sub(r"\$\$.*?\$\$|\$[^$]+\$|`[^`]*`", "", text, flags=re.S)
+    assert not re.findall(r".{0,30}(?:[√∫‖∇∂Δσεθκνηαβγρτ]|[ēėᵖᵉ]|_\{).{0,30}", prose)
 
 
 def _has(module):
