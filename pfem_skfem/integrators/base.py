@@ -62,14 +62,35 @@ class TimeIntegrator(ABC):
     @property
     @abstractmethod
     def step_size(self) -> float:
-        """The scheme's own step (s): the largest step :meth:`advance` takes."""
+        """The scheme's own step, s: the largest step :meth:`advance` takes.
+
+        The explicit stable step of the mesh, or the implicit nominal step; ``inf`` for a scheme
+        that covers any interval in one step.
+        """
 
     @abstractmethod
     def advance(self, state: State, h: float) -> list[State]:
-        """The states reached in covering [t, t + h] (s), the last at t + h.
+        """Cover the interval [t, t + h] from ``state``, in steps the scheme chooses.
 
-        Raises :class:`~pfem_skfem.integrators.NumericalFailure` (with the last good state) when
-        the scheme cannot."""
+        Parameters
+        ----------
+        state : State
+            The start state, at time t = ``state.t`` (s), on this integrator's mesh.
+        h : float
+            Length of the interval, s (> 0). The scheme covers it in one or more steps of at most
+            :attr:`step_size` (and cuts a step that fails, where it can).
+
+        Returns
+        -------
+        list of State
+            Every state reached, in order; the last is at t + h. ``state`` is not changed.
+
+        Raises
+        ------
+        NumericalFailure
+            When the scheme cannot cover the interval (NaN, an inverted element, Newton failing
+            after its step cuts, an energy blow-up); it carries the last good state.
+        """
 
     def carried_increment(self, state: State) -> CarriedIncrement | None:
         """The increment that ended at ``state``, for the integrator of the next mesh (None if the

@@ -93,17 +93,39 @@ class ExplicitIntegrator(TimeIntegrator):
 
     Parameters
     ----------
-    assembly
+    problem : Problem
+        The mesh (triangles), material, formulation, boundary conditions and body force.
+    state : State
+        The state the integrator starts from (positions in mm, velocities in mm/s, …); its
+        positions are the mesh's reference for the lumped mass and the pressure matrix.
+    dt : float
+        The step, s (> 0): in a run the stable step of the mesh (Eq. 69 or the eigenvalue bound,
+        :mod:`.stable_step`).
+    contact : ExplicitContact, optional
+        The tool's predictor–corrector (``ToolContact``); None: no contact.
+    energy_tolerance : float, optional
+        Tolerance of the energy balance, relative (0.05 = 5 %): a step above the stable one is
+        stopped with :class:`NumericalFailure` before it produces garbage.
+    lagged_pressure : bool, optional
+        True: the paper's order, the acceleration with the previous step's pressure (unstable at
+        any step size, module docstring); False (default): Eq. 74 solved first.
+    assembly : {"kernels", "forms"}, optional
         ``"kernels"`` (default): the step as a few compiled passes over preallocated work arrays
-        (:mod:`.explicit_kernels`, :mod:`pfem_skfem.material.radial_return_kernel`); ``"forms"``: every operator
-        through the scikit-fem forms (module docstring). Both compute the same step in the same
-        order, equal to round-off.
-    energy_scale_floor
-        Lower bound (mJ) of the energy scale the balance is judged against
+        (:mod:`.explicit_kernels`, :mod:`pfem_skfem.material.radial_return_kernel`); ``"forms"``:
+        every operator through the scikit-fem forms (module docstring). Both compute the same step
+        in the same order, equal to round-off.
+    energy_scale_floor : float, optional
+        Lower bound (mJ, per mm of thickness) of the energy scale the balance is judged against
         (:meth:`.energy_balance.EnergyBalance.check`).
-    mass_scaling
+    mass_scaling : float, optional
         Factor f ≥ 1 on the lumped inertial mass (module docstring); 1 (default) is the
         unscaled scheme, bit for bit.
+
+    Raises
+    ------
+    ValueError
+        For ``dt`` ≤ 0, ``mass_scaling`` < 1, an unknown ``assembly`` or a negative
+        ``energy_scale_floor``.
     """
 
     def __init__(self, problem: Problem, state: State, dt: float, *, contact: ExplicitContact | None = None,
@@ -246,17 +268,36 @@ class ExplicitIntegrator(TimeIntegrator):
 
     @property
     def step_size(self) -> float:
-        """The step (s) this integrator was built with (the stable step of its mesh, in a run)."""
+        """The step, s, this integrator was built with (the stable step of its mesh, in a run)."""
         return self._dt
 
     def advance(self, s: State, h: float) -> list[State]:
-        """The states of covering ``h`` (s) in the fewest equal steps of at most :attr:`step_size`.
+        """Cover ``h`` in the fewest equal steps of at most :attr:`step_size`.
 
         A driver hands the last interval of a cut, shorter than two steps, whole: it is split in
         equal steps in (dt/2, dt] instead of a full step and a sliver. The kinematic contact
         moves a node onto the tool with a_corr = −g/h², a velocity jump g/h: a last step of
         1e-12 s after steps of 1e-9 s turns the residual gap into a kinetic energy 1000× too
-        large, and the energy balance stops the cut."""
+        large, and the energy balance stops the cut.
+
+        Parameters
+        ----------
+        s : State
+            The start state, on this integrator's mesh.
+        h : float
+            Length of the interval, s (> 0).
+
+        Returns
+        -------
+        list of State
+            The state after each step; the last is at ``s.t + h``.
+
+        Raises
+        ------
+        NumericalFailure
+            On NaN, an inverted element or an energy blow-up (the step was above the stable
+            one), with the last good state.
+        """
         n, hs = equal_substeps(h, self._dt)
         out = []
         for _ in range(n):

@@ -87,10 +87,23 @@ class ImplicitIntegrator(TimeIntegrator):
 
     Parameters
     ----------
-    step_size
+    problem : Problem
+        The mesh (triangles), material, formulation (``"mixed"`` or ``"irreducible"``), boundary
+        conditions and body force.
+    state : State
+        The state the integrator starts from; its positions are the mesh's reference for the
+        consistent mass and the pressure matrix.
+    contact : ImplicitContact, optional
+        The tool's penalty or augmented-Lagrangian contact (``ToolContact``); None: no contact.
+    options : NewtonOptions, optional
+        Tolerance (TOL of Eqs. 63–64), iterations, step cuts, line search and predictor of the
+        mechanical Newton iteration.
+    thermal_tol : float, optional
+        Relative tolerance of the heat equation's Newton iteration (Eqs. 67–68), paper 1e-4.
+    step_size : float, optional
         The nominal step (s): :meth:`advance` covers an interval in equal steps of at most this
         (a cutting run's 1/(steps_per_mm·V)); None (default): each :meth:`advance` is one step.
-    assembly
+    assembly : {"kernels", "forms"}, optional
         ``"kernels"`` (default): the residual from the compiled element loops of
         :mod:`pfem_skfem.fem.kinematics`, the Newton matrix filled by the compiled kernels of
         :mod:`pfem_skfem.fem.assembly` into a sparsity pattern computed once per mesh;
@@ -98,11 +111,17 @@ class ImplicitIntegrator(TimeIntegrator):
         matrix, heat capacity, conduction and source — from the scikit-fem forms (the definition)
         at every iteration. The return mapping is the same in both; both give the same step to
         round-off (``tests/test_assembly.py``, ``tests/test_integrators.py``).
-    solver
+    solver : {"auto", "pardiso", "splu", "spsolve"}, optional
         Linear solver (:class:`pfem_skfem.fem.assembly.PatternSolver`): ``"auto"`` (default:
         ``"pardiso"`` where pypardiso imports, else ``"splu"``), ``"pardiso"`` (MKL PARDISO, the
         pattern analysed once per mesh), ``"splu"`` (SuperLU on a fill-reducing order computed once
         per mesh) or ``"spsolve"`` (scipy's default SuperLU call, COLAMD with partial pivoting).
+
+    Raises
+    ------
+    ValueError
+        For a ``step_size`` ≤ 0, an unknown ``assembly`` or ``solver``, or the explicit-only
+        ``"nodal_pressure"`` formulation.
     """
 
     def __init__(self, problem: Problem, state: State, *, contact: ImplicitContact | None = None,
@@ -176,7 +195,7 @@ class ImplicitIntegrator(TimeIntegrator):
     # ------------------------------------------------------------------ the driver's interface
     @property
     def step_size(self) -> float:
-        """The nominal step (s); ``inf`` when built without one (each :meth:`advance` one step)."""
+        """The nominal step, s; ``inf`` when built without one (each :meth:`advance` one step)."""
         return float("inf") if self._step_size is None else self._step_size
 
     def carried_increment(self, s: State) -> CarriedIncrement | None:
@@ -504,8 +523,30 @@ class ImplicitIntegrator(TimeIntegrator):
         )
 
     def advance(self, s: State, h: float) -> list[State]:
-        """The states of covering [t, t + h]: the fewest equal steps of at most :attr:`step_size`,
-        each cut in halves and retried when its Newton fails (at most ``max_cuts`` times)."""
+        """Cover [t, t + h] in the fewest equal steps of at most :attr:`step_size`.
+
+        Each step is cut in halves and retried when its Newton iteration fails, at most
+        ``options.max_cuts`` times.
+
+        Parameters
+        ----------
+        s : State
+            The start state, on this integrator's mesh.
+        h : float
+            Length of the interval, s (> 0).
+
+        Returns
+        -------
+        list of State
+            The state after each accepted step (more than the equal steps where a step was cut);
+            the last is at ``s.t + h``.
+
+        Raises
+        ------
+        NumericalFailure
+            When a step still fails after its last cut, or inverts an element, with the last good
+            state: the run never continues on an unconverged step.
+        """
         n, hs = equal_substeps(h, self.step_size)
         out = []
         for _ in range(n):
