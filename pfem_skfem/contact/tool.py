@@ -104,6 +104,11 @@ class Tool:
     length : float
         Length L > 0 in mm of the rake and flank faces, measured from the tangent points.
 
+    Raises
+    ------
+    ValueError
+        For an angle, radius, speed or length outside its range, or a non-finite centre.
+
     Notes
     -----
     Instances are immutable; :meth:`position` and :meth:`moved` return translated copies.

@@ -189,11 +189,26 @@ class ForceLog:
 def read_forces(path) -> dict[str, np.ndarray]:
     """Read a :class:`ForceLog` CSV into ``{column: array}`` (partial last line ignored).
 
+    Parameters
+    ----------
+    path : str or Path
+        The log, a run's ``forces.csv``: one row per force sample, the mean tool force over the
+        interval (per mm of thickness), raw and causally low-pass filtered.
+
     Returns
     -------
     dict of str -> ndarray, shape (m,)
-        Keys :data:`FORCE_COLUMNS`; units in the names (s, mm, N/mm); and
-        :data:`SCHEME_COLUMN` (strings) when the log has it.
+        Keys :data:`FORCE_COLUMNS` with the units in their names: ``time_s`` (s),
+        ``travel_mm`` (mm), ``Fc_N_per_mm``, ``Ff_N_per_mm`` and their ``_filtered`` copies
+        (N/mm); and :data:`SCHEME_COLUMN` (strings) when the log has it. A log with its header
+        only gives empty arrays.
+
+    Raises
+    ------
+    OSError
+        If the file cannot be read (FileNotFoundError for a missing one).
+    ValueError
+        If its header is not a force log's.
     """
     lines = ForceLog._clean_lines(Path(path).read_text())
     with_scheme = lines[0].strip().endswith("," + SCHEME_COLUMN)

@@ -75,6 +75,15 @@ class JohnsonCook:
     sigma_floor : float
         Lower bound of the flow stress [MPa], >= 0. Default 1 MPa (≈0.1 % of A for AISI 4340).
 
+    Raises
+    ------
+    ValueError
+        If a parameter is outside its range above (the message names it and the range).
+
+    See Also
+    --------
+    AISI_4340 : the paper's steel (Tables 1–2).
+
     Examples
     --------
     >>> from pfem_skfem.material.johnson_cook import AISI_4340
@@ -145,7 +154,26 @@ class JohnsonCook:
         return self.conductivity / self.rho_cp
 
     def replace(self, **changes) -> "JohnsonCook":
-        """Copy with some parameters changed (validated again), e.g. ``mat.replace(C=0.0)``."""
+        """A copy with some parameters changed, validated again.
+
+        Parameters
+        ----------
+        **changes
+            New values of any of the class's parameters, in its units (MPa, t/mm³, K, …), e.g.
+            ``mat.replace(C=0.0)`` or ``AISI_4340.replace(A=1e9, B=0.0, C=0.0)`` (never yields).
+
+        Returns
+        -------
+        JohnsonCook
+            The new material; this one is unchanged (instances are immutable).
+
+        Raises
+        ------
+        TypeError
+            For a name that is not a parameter.
+        ValueError
+            For a value outside its range.
+        """
         return dataclasses.replace(self, **changes)
 
     def rate_independent(self) -> "JohnsonCook":

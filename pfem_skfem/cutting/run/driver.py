@@ -88,20 +88,59 @@ def _sigterm_as_interrupt():
 class CuttingRun:
     """One orthogonal-cutting simulation of a :class:`~pfem_skfem.cutting.scene.loader.Scene`.
 
+    Building it builds the workpiece (particles, mesh), the tool, the contact and the integrator
+    and locks ``out_dir``; :meth:`run` steps to the scene's tool travel. Units are the core's: mm,
+    s, N, MPa, K; forces per mm of thickness (N/mm).
+
     Parameters
     ----------
-    scene
+    scene : Scene
         The validated scene.
-    out_dir
-        Output folder (created).
-    scheme
-        Override the scene's ``[scheme] name`` (``"explicit"``/``"implicit"``).
-    progress
+    out_dir : str or Path
+        Output folder (created): ``scene.toml``, ``forces.csv``, ``frames/``, ``checkpoint.npz``,
+        ``summary.json``.
+    scheme : {None, "explicit", "implicit"}, optional
+        Override the scene's ``[scheme] name``; None keeps it.
+    progress : bool, optional
         Show a tqdm progress bar.
-    overwrite
+    overwrite : bool, optional
         Clear an output folder that already holds a run (only a run's own files, in a folder a
         run made); without it such a folder is refused with :class:`RunFolderError`, as is a
         folder another process is writing.
+
+    Other Parameters
+    ----------------
+    _resume : dict, optional
+        Internal, for :func:`~pfem_skfem.cutting.run.launch.resume_run`: the checkpoint the run
+        continues from (the folder is then not prepared anew).
+    _lock : RunFolderLock, optional
+        Internal, for ``resume_run``: the folder lock it already holds.
+
+    Attributes
+    ----------
+    scene : Scene
+        The scene that runs (with ``scheme`` applied).
+    out : Path
+        The output folder.
+    scheme : str
+        The scheme now running (``"explicit"`` or ``"implicit"``; a fallback may change it).
+    state : State
+        The current state: positions ``state.x`` (mm), velocities (mm/s), temperature (K), …
+    triangles : ndarray, shape (m, 3)
+        The current mesh.
+    tool0 : Tool
+        The tool at t = 0; ``tool0.position(t)`` is the tool at time t (s).
+    travel : float
+        Tool travel so far, mm.
+
+    Raises
+    ------
+    ValueError
+        For a ``scheme`` other than the two.
+    SceneError
+        If the scene cannot run with the scheme (an element or mass scaling the scheme lacks).
+    RunFolderError
+        If ``out_dir`` holds a run and not ``overwrite``, or another process writes it.
     """
 
     def __init__(self, scene: Scene, out_dir: str | Path, *, scheme: str | None = None,
@@ -192,7 +231,29 @@ class CuttingRun:
 
     # ------------------------------------------------------------------ the loop
     def run(self) -> dict:
-        """Run to the scene's tool travel (or resume to it); return the summary dict."""
+        """Run to the scene's tool travel (or resume to it); return the summary.
+
+        Returns
+        -------
+        dict
+            The summary, also written as ``summary.json``: ``status``, travel (mm), steps,
+            remeshes, particle counts, wall time (s), the steady forces
+            ``steady.Fc_N_per_mm`` / ``steady.Ff_N_per_mm`` (N/mm), field maxima (MPa, K, 1/s),
+            the chip and a ``units`` block.
+
+        Raises
+        ------
+        RunFailure
+            On a numerical failure or an unexpected error after the start, once the last good
+            state (``failure.vtu``, ``checkpoint.npz``), ``FAILED.txt`` and a ``failed`` summary
+            are written.
+        KeyboardInterrupt
+            On Ctrl-C or SIGTERM (:class:`RunTerminated`), once the last resume point is
+            checkpointed and the summary says ``interrupted``.
+        OSError
+            When the disk fails (full, folder gone); the record says ``io`` and a resume
+            continues from the last checkpoint.
+        """
         # BLAS/OpenMP pinned to one thread for the run. OpenBLAS threads the norms and
         # products above ~10k entries; on a loaded 2-core machine those threads stall (implicit
         # step 1,335 ms → 493 ms pinned). threadpoolctl absent: the environment's setting stays.

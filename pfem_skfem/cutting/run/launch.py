@@ -23,8 +23,44 @@ def run_scene(scene: Scene, out_dir: str | Path, *, scheme: str | None = None, p
               overwrite: bool = False) -> dict:
     """Run a scene to completion; return the summary (also written to ``out_dir/summary.json``).
 
-    An ``out_dir`` that already holds a run is refused (:class:`RunFolderError`) unless
-    ``overwrite``, which empties it first."""
+    The one-line form of ``CuttingRun(scene, out_dir, ...).run()``.
+
+    Parameters
+    ----------
+    scene : Scene
+        The validated scene (:func:`~pfem_skfem.cutting.scene.loader.load_scene`).
+    out_dir : str or Path
+        The run's folder, created if missing: ``scene.toml``, ``forces.csv``, ``frames/``,
+        ``checkpoint.npz`` and ``summary.json`` go there.
+    scheme : {None, "explicit", "implicit"}, optional
+        Overrides the scene's ``[scheme] name`` (validated as an edit of the scene); None keeps
+        it.
+    progress : bool, optional
+        Show a progress bar (tool travel in mm).
+    overwrite : bool, optional
+        Empty an ``out_dir`` that already holds a run first (only a run's own files, in a folder
+        a run made); without it such a folder is refused.
+
+    Returns
+    -------
+    dict
+        The summary: ``status``, tool travel (mm), steps, remeshes, particle counts, wall time
+        (s), the steady forces ``steady.Fc_N_per_mm`` / ``steady.Ff_N_per_mm`` (N per mm of
+        thickness), field maxima (MPa, K, 1/s), the chip and a ``units`` block.
+
+    Raises
+    ------
+    RunFolderError
+        If ``out_dir`` holds a run and not ``overwrite``, or another process writes it.
+    SceneError
+        If ``scheme`` makes the scene invalid (e.g. an element the scheme lacks).
+    RunFailure
+        If the run stops on a numerical failure; the last good state, ``FAILED.txt`` and a
+        ``failed`` summary are written first.
+    KeyboardInterrupt
+        On Ctrl-C or SIGTERM, after checkpointing the last resume point
+        (:func:`resume_run` continues it).
+    """
     return CuttingRun(scene, out_dir, scheme=scheme, progress=progress, overwrite=overwrite).run()
 
 

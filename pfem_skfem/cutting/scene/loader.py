@@ -406,7 +406,36 @@ def _check_name(name: str) -> None:
 
 
 def load_scene(path: str | Path, scheme: str | None = None) -> Scene:
-    """Read and validate a scene file (UTF-8 TOML text), for ``scheme`` if given (:func:`parse_scene`)."""
+    """Read and validate a scene file.
+
+    Parameters
+    ----------
+    path : str or Path
+        The scene: a UTF-8 TOML text file, every key of which is in :data:`SCHEMA` (the shipped
+        example, :func:`demo_scene_path`, comments each). Keys carry their unit in their name
+        (``speed_m_s`` in m/s, ``h_min_mm`` in mm); keys the file leaves out take their defaults.
+    scheme : {None, "explicit", "implicit"}, optional
+        Replaces ``[scheme] name`` before the scene's meaning is checked, as the command line's
+        ``--scheme`` does (a scene is judged for the scheme it will run with). None keeps the
+        file's.
+
+    Returns
+    -------
+    Scene
+        The validated, immutable scene; its ``source`` is the file's text.
+
+    Raises
+    ------
+    SceneError
+        If the path is not a readable UTF-8 text file, the text is not TOML, or a section, key,
+        value or cross-key rule is wrong (the message names the key and what is allowed): every
+        check of :func:`parse_scene`.
+
+    See Also
+    --------
+    parse_scene : the same from TOML text.
+    Scene.replace : a validated edit of a loaded scene.
+    """
     return parse_scene(read_text_input(path, "scene", SceneError), scheme)
 
 
