@@ -47,10 +47,34 @@ myst_enable_extensions = ["dollarmath"]
 autosummary_generate = True
 # a subpackage re-exports its modules' names in __all__: document each object once, in its module
 autodoc_default_options = {"members": True, "show-inheritance": False, "ignore-module-all": True}
-autodoc_typehints = "none"
+# the types of the signatures, shown in the signature: the docstrings' Parameters sections give the
+# units and meaning beside them ("description" would add a second, untyped parameter list)
+autodoc_typehints = "signature"
 numpydoc_show_class_members = False
-numpydoc_validation_checks: set[str] = set()
 numpydoc_xref_param_type = False
+# The public API a notebook uses has full numpydoc sections, and the -W build keeps it so: a
+# parameter missing from (PR01) or unknown to (PR02) its Parameters section, or a missing Returns
+# section (RT01), fails the build. Validated are these objects only; the rest of the package
+# (internal helpers) is not held to it yet.
+_VALIDATED = (
+    "pfem_skfem.cutting.scene.loader.load_scene",
+    "pfem_skfem.cutting.scene.loader.Scene.replace",
+    "pfem_skfem.cutting.run.launch.run_scene",
+    "pfem_skfem.cutting.run.driver.CuttingRun",
+    "pfem_skfem.cutting.run.driver.CuttingRun.run",
+    "pfem_skfem.contact.tool.Tool",
+    "pfem_skfem.material.johnson_cook.JohnsonCook",
+    "pfem_skfem.material.johnson_cook.JohnsonCook.replace",
+    "pfem_skfem.integrators.base.TimeIntegrator.advance",
+    "pfem_skfem.integrators.explicit.ExplicitIntegrator",
+    "pfem_skfem.integrators.explicit.ExplicitIntegrator.advance",
+    "pfem_skfem.integrators.implicit.ImplicitIntegrator",
+    "pfem_skfem.integrators.implicit.ImplicitIntegrator.advance",
+    "pfem_skfem.io.force_log.read_forces",
+    "pfem_skfem.cutting.run.replot.plot_run",
+)
+numpydoc_validation_checks = {"PR01", "PR02", "RT01"}
+numpydoc_validation_exclude = {"^(?!(" + "|".join(re.escape(n) for n in _VALIDATED) + ")$)"}
 
 
 # ---------------------------------------------------------------------- tutorials -> gallery
