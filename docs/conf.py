@@ -58,6 +58,7 @@ numpydoc_xref_param_type = False
 # (internal helpers) is not held to it yet.
 _VALIDATED = (
     "pfem_skfem.cutting.scene.loader.load_scene",
+    "pfem_skfem.cutting.scene.loader.Scene",
     "pfem_skfem.cutting.scene.loader.Scene.replace",
     "pfem_skfem.cutting.run.launch.run_scene",
     "pfem_skfem.cutting.run.driver.CuttingRun",
@@ -66,10 +67,13 @@ _VALIDATED = (
     "pfem_skfem.material.johnson_cook.JohnsonCook",
     "pfem_skfem.material.johnson_cook.JohnsonCook.replace",
     "pfem_skfem.integrators.base.TimeIntegrator.advance",
+    "pfem_skfem.integrators.base.TimeIntegrator.step_size",
     "pfem_skfem.integrators.explicit.ExplicitIntegrator",
     "pfem_skfem.integrators.explicit.ExplicitIntegrator.advance",
+    "pfem_skfem.integrators.explicit.ExplicitIntegrator.step_size",
     "pfem_skfem.integrators.implicit.ImplicitIntegrator",
     "pfem_skfem.integrators.implicit.ImplicitIntegrator.advance",
+    "pfem_skfem.integrators.implicit.ImplicitIntegrator.step_size",
     "pfem_skfem.io.force_log.read_forces",
     "pfem_skfem.cutting.run.replot.plot_run",
 )

@@ -152,6 +152,34 @@ def test_conf_suppresses_no_warning_class():
                 ast.unparse(node)
 
 
+def _conf_literal(name):
+    """The literal value assigned to ``name`` in docs/conf.py (read, not executed: executing the
+    configuration converts the tutorials)."""
+    tree = ast.parse((ROOT / "docs" / "conf.py").read_text())
+    for node in tree.body:
+        targets = [getattr(t, "id", None) for t in getattr(node, "targets", [])]
+        if isinstance(node, ast.AnnAssign):
+            targets = [getattr(node.target, "id", None)]
+        if name in targets:
+            return ast.literal_eval(node.value)
+    raise KeyError(name)
+
+
+@pytest.mark.skipif(not _has("numpydoc"), reason="numpydoc is not installed")
+def test_public_api_docstrings_pass_the_validation_the_build_runs():
+    """The build validates the public API's docstrings (a missing or unknown parameter, a missing
+    Returns section fail -W); here without a build, and each name must exist: a misspelt name in
+    the list would silently exempt its object."""
+    from numpydoc.validate import validate
+
+    checks = _conf_literal("numpydoc_validation_checks")
+    names = _conf_literal("_VALIDATED")
+    assert checks >= {"PR01", "PR02", "RT01"} and len(names) >= 15
+    for name in names:
+        errors = [e for e in validate(name)["errors"] if e[0] in checks]   # imports the object
+        assert not errors, (name, errors)
+
+
 @needs_docs
 def test_gallery_scripts_have_no_empty_code_block_and_no_markdown_heading(tmp_path):
     """Sphinx-gallery reads each converted tutorial into the blocks it renders: no code block is

@@ -49,18 +49,24 @@ class Scene:
     """A validated, immutable scene: one typed section per ``[section]`` of the file.
 
     Built by :func:`parse_scene` / :func:`load_scene` (or :meth:`replace` of another scene),
-    never from loose values. Sections hold the file's units (``scene.cut.speed_m_s`` in m/s,
-    ``scene.mesh.h_min_mm`` in mm); :attr:`derived` holds the absolute values in core units.
+    never from loose values: the constructor does not validate. Sections hold the file's units
+    (``scene.cut.speed_m_s`` in m/s, ``scene.mesh.h_min_mm`` in mm); :attr:`derived` holds the
+    absolute values in core units. The parameters are also the attributes.
 
-    Attributes
+    Parameters
     ----------
-    scene, workpiece, material_section, tool_section, cut, scheme, physics, mesh, remesh, explicit, implicit, output
+    scene, workpiece, material_section, tool_section, cut, scheme, physics, mesh, remesh, explicit, implicit, output : section dataclass
         The sections (:mod:`.sections`), e.g. ``scene.cut.travel_mm``. ``[material]`` and
         ``[tool]`` are ``material_section`` and ``tool_section``: ``material()`` and ``tool()``
         are the Johnson–Cook parameters and the tool they describe.
-    source : str
+    source : str, optional
         The TOML text the scene was read from (after :meth:`replace`: the edited scene's
         :meth:`to_toml`). Not part of equality.
+
+    See Also
+    --------
+    load_scene : a scene from a file.
+    Scene.replace : a validated edit.
     """
 
     scene: SceneSection
