@@ -49,18 +49,24 @@ class Scene:
     """A validated, immutable scene: one typed section per ``[section]`` of the file.
 
     Built by :func:`parse_scene` / :func:`load_scene` (or :meth:`replace` of another scene),
-    never from loose values. Sections hold the file's units (``scene.cut.speed_m_s`` in m/s,
-    ``scene.mesh.h_min_mm`` in mm); :attr:`derived` holds the absolute values in core units.
+    never from loose values: the constructor does not validate. Sections hold the file's units
+    (``scene.cut.speed_m_s`` in m/s, ``scene.mesh.h_min_mm`` in mm); :attr:`derived` holds the
+    absolute values in core units. The parameters are also the attributes.
 
-    Attributes
+    Parameters
     ----------
-    scene, workpiece, material_section, tool_section, cut, scheme, physics, mesh, remesh, explicit, implicit, output
+    scene, workpiece, material_section, tool_section, cut, scheme, physics, mesh, remesh, explicit, implicit, output : section dataclass
         The sections (:mod:`.sections`), e.g. ``scene.cut.travel_mm``. ``[material]`` and
         ``[tool]`` are ``material_section`` and ``tool_section``: ``material()`` and ``tool()``
         are the Johnson–Cook parameters and the tool they describe.
-    source : str
+    source : str, optional
         The TOML text the scene was read from (after :meth:`replace`: the edited scene's
         :meth:`to_toml`). Not part of equality.
+
+    See Also
+    --------
+    load_scene : a scene from a file.
+    Scene.replace : a validated edit.
     """
 
     scene: SceneSection
@@ -442,7 +448,36 @@ def _check_name(name: str) -> None:
 
 
 def load_scene(path: str | Path, scheme: str | None = None) -> Scene:
-    """Read and validate a scene file (UTF-8 TOML text), for ``scheme`` if given (:func:`parse_scene`)."""
+    """Read and validate a scene file.
+
+    Parameters
+    ----------
+    path : str or Path
+        The scene: a UTF-8 TOML text file, every key of which is in :data:`SCHEMA` (the shipped
+        example, :func:`demo_scene_path`, comments each). Keys carry their unit in their name
+        (``speed_m_s`` in m/s, ``h_min_mm`` in mm); keys the file leaves out take their defaults.
+    scheme : {None, "explicit", "implicit"}, optional
+        Replaces ``[scheme] name`` before the scene's meaning is checked, as the command line's
+        ``--scheme`` does (a scene is judged for the scheme it will run with). None keeps the
+        file's.
+
+    Returns
+    -------
+    Scene
+        The validated, immutable scene; its ``source`` is the file's text.
+
+    Raises
+    ------
+    SceneError
+        If the path is not a readable UTF-8 text file, the text is not TOML, or a section, key,
+        value or cross-key rule is wrong (the message names the key and what is allowed): every
+        check of :func:`parse_scene`.
+
+    See Also
+    --------
+    parse_scene : the same from TOML text.
+    Scene.replace : a validated edit of a loaded scene.
+    """
     return parse_scene(read_text_input(path, "scene", SceneError), scheme)
 
 
