@@ -96,6 +96,9 @@ sphinx_gallery_conf = {
     # the tutorials leave their figures open: sphinx-gallery's scraper shows each under the cell
     # that drew it and closes it, as Jupyter does
     "image_scrapers": ("matplotlib",),
+    # a matplotlib animation left in a tutorial's globals is shown as a player (tutorial 06: the
+    # chip forming), the others as images
+    "matplotlib_animations": True,
     # "matplotlib": rcParams back to their defaults and figures closed before each tutorial
     "reset_modules": ("matplotlib", "_gallery_hooks.reset_tutorial"),
     "download_all_examples": False,

@@ -1,6 +1,6 @@
 """The documentation: README promises, the physics page every docstring cites, the Sphinx site.
 
-The site build runs the six tutorials on their quick settings (≈ 1 min on 2 cores) and is skipped
+The site build runs the seven tutorials on their quick settings (≈ 1 min on 2 cores) and is skipped
 where Sphinx and its extensions are not installed (``pip install -e ".[docs]"``).
 """
 
@@ -131,7 +131,10 @@ FIGURES_BY_SECTION = {
     "05": {"2. Constrained Delaunay vs alpha shape": 1, "4. Closest-point transfer": 1,
            "5. Many remeshes: the area stays put": 1},
     "06": {"3. Forces": 2, "4. The chip": 3},
+    "07": {"4. Error against cost": 1},
 }
+# the animations of the site (sphinx-gallery's player of a matplotlib animation), by section
+ANIMATIONS_BY_SECTION = {"06": {"Watch the chip form": 1}}
 
 
 def _gallery_hooks():
@@ -190,7 +193,7 @@ def test_gallery_scripts_have_no_empty_code_block_and_no_markdown_heading(tmp_pa
 
     hooks = _gallery_hooks()
     scripts = hooks.write_gallery_sources(tmp_path / "src")
-    assert len(scripts) == 6
+    assert len(scripts) == len(list((ROOT / "tutorials").glob("[0-9][0-9]_*.py"))) == 7
     for script in scripts:
         _, blocks = split_code_and_text_blocks(str(script))
         code = [remove_ignore_blocks(b.content) for b in blocks if b.type == "code"]
@@ -224,7 +227,7 @@ class _Sections(HTMLParser):
 
     def __init__(self):
         super().__init__()
-        self.section, self.figures, self.code = None, {}, []
+        self.section, self.figures, self.code, self.animations = None, {}, [], {}
         self._heading = self._pre = None
         self._python = False
 
@@ -234,6 +237,8 @@ class _Sections(HTMLParser):
             self._heading = ""
         elif tag == "img" and re.search(r"sphx-glr-(single|multi)-img", attrs.get("class") or ""):
             self.figures[self.section] = self.figures.get(self.section, 0) + 1
+        elif tag == "img" and (attrs.get("id") or "").startswith("_anim_img"):
+            self.animations[self.section] = self.animations.get(self.section, 0) + 1
         elif tag == "div" and "highlight-Python" in (attrs.get("class") or ""):
             self._python = True
         elif tag == "pre":
@@ -275,6 +280,15 @@ def test_tutorial_figures_appear_in_the_section_that_draws_them(site, k):
     _, out = site
     page = _tutorial_page(out, k)
     assert page.figures == FIGURES_BY_SECTION[k]
+
+
+@pytest.mark.slow
+def test_the_site_shows_the_chip_forming(site):
+    """Tutorial 06 plays the animation of its run (issue 30 item 3), in the section about it; no
+    other page has one."""
+    _, out = site
+    for k in FIGURES_BY_SECTION:
+        assert _tutorial_page(out, k).animations == ANIMATIONS_BY_SECTION.get(k, {}), k
 
 
 @pytest.mark.slow

@@ -27,7 +27,7 @@ A, B, N_JC, C_JC = 792.0, 510.0, 0.26, 0.014
 MU = E / (2 * (1 + NU))
 
 
-def run_tutorial(name, tmp_path, monkeypatch, n_figures):
+def run_tutorial(name, tmp_path, monkeypatch, n_figures, n_png=None):
     """Run tutorials/<name>.py as a script in tmp_path; return its ``key_numbers``.
 
     The tutorials' figure convention: each figure is drawn in the cell of the section it belongs
@@ -45,7 +45,8 @@ def run_tutorial(name, tmp_path, monkeypatch, n_figures):
         assert len(plt.get_fignums()) == n_figures, plt.get_fignums()
     finally:
         plt.close("all")
-    assert len(list(tmp_path.glob("**/*.png"))) >= n_figures, sorted(tmp_path.glob("**/*.png"))
+    n_png = n_figures if n_png is None else n_png
+    assert len(list(tmp_path.glob("**/*.png"))) >= n_png, sorted(tmp_path.glob("**/*.png"))
     return scope["key_numbers"]
 
 
@@ -161,7 +162,11 @@ def test_05_pfem_remeshing(tmp_path, monkeypatch):
 
 
 def test_06_orthogonal_cut(tmp_path, monkeypatch):
-    k = run_tutorial("06_orthogonal_cut", tmp_path, monkeypatch, 5)
+    # five figures of PNGs and the animation of the chip forming (its figure left open, a GIF too)
+    k = run_tutorial("06_orthogonal_cut", tmp_path, monkeypatch, 6, n_png=5)
+    from PIL import Image
+    with Image.open(tmp_path / "06_chip.gif") as gif:
+        assert gif.n_frames == 5                      # the run's frames: every TRAVEL / 4
     assert k["travel_mm"] == 0.01 and list(k["steady"]) == ["implicit"]
     fc, ff = k["steady"]["implicit"]
     fc_paper, ff_paper = k["paper"]["implicit"]

@@ -327,8 +327,11 @@ if __name__ == "__main__":
 # Every `output.frame_every_mm` the driver wrote a frame of the VTK series
 # `<out>/<scheme>/frames/frame.pvd`: open that file in ParaView to scrub through the cut (the
 # `.pvd` lists only complete frames, with the time in seconds), with `frames/tool.pvd` beside it
-# for the tool. The unit of every field is in the frame's field data (`unit:<name> [<unit>]`).
-# Each `frame_*.vtu` is readable with meshio (or `pyvista.read`); here is what the last one holds.
+# for the tool. Every array carries its unit in its name (`temperature [K]`, `von_mises [MPa]`),
+# which is where ParaView shows it; `pressure` is positive in tension, and `PRESS` beside it is the
+# same with the sign of Abaqus' `PRESS` (positive in compression). Each `frame_*.vtu` is readable
+# with meshio (or `pyvista.read`); `output.read_frame` gives the fields under their plain names.
+# Here is what the last one holds.
 
 # %%
 pvd = OUT / first / "frames" / "frame.pvd"
@@ -338,12 +341,35 @@ print(f"{pvd}: {len(datasets)} frames; last {last.name} "
       f"at t = {float(datasets[-1].get('timestep')):.3e} s")
 mesh = meshio.read(last)
 print(f"  {len(mesh.points)} points, {sum(len(c.data) for c in mesh.cells)} triangles")
-print("  point data: "
-      + ", ".join(f"{k}{list(v.shape[1:]) or ''}" for k, v in mesh.point_data.items()))
-print("  cell data:  " + ", ".join(mesh.cell_data))
+print("  point arrays: " + ", ".join(mesh.point_data))
+print("  cell arrays:  " + ", ".join(mesh.cell_data))
 print("  field data: "
       + ", ".join(f"{k} = {np.ravel(v)[0]:.4g}" for k, v in mesh.field_data.items()))
-print(f"  check: max von Mises in the file {np.max(mesh.cell_data['von_mises'][0]):.1f} MPa")
+points, triangles, point_data, cell_data, _ = output.read_frame(last)
+print(f"  check: max von Mises in the file {cell_data['von_mises'].max():.1f} MPa, "
+      f"PRESS = -pressure: {np.array_equal(point_data['PRESS'], -point_data['pressure'])}")
+
+# %% [markdown]
+# ### Watch the chip form
+#
+# `pfem-skfem animate RUN --field temperature --out chip.gif` draws every frame of a run in one
+# fixed window, with the tool, the colour bar fixed over the whole run and the time and travel on
+# each frame (the paper's Figs. 7–12 are frames of such a film). From Python,
+# `chip_animation(run_dir, field)` returns the matplotlib animation itself (a notebook shows it
+# under its cell) and `animate_run` writes the file.
+
+# %%
+from pfem_skfem.cutting.run import animate_run, chip_animation  # noqa: E402
+
+if __name__ == "__main__":
+    anim, film = chip_animation(OUT / first, "temperature", fps=3)
+    written = animate_run(OUT / first, "temperature", OUT / "06_chip.gif", fps=3)
+    print(f"{film['frames']} frames, temperature {film['clim'][0]:.0f}-{film['clim'][1]:.0f} K "
+          f"over the run; written {written['out']}")
+    film_html = anim.to_jshtml()                 # the player: every frame as an image
+    if INTERACTIVE:
+        from IPython.display import HTML, display
+        display(HTML(film_html))
 
 # %% [markdown]
 # ## 5. Which knobs trade speed for accuracy

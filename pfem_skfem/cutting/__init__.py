@@ -4,7 +4,7 @@
 * :mod:`.run` — one run: set-up, the driver, remeshing of its state, checkpoints, checks, metrics,
   the chip's measures, plots of a saved run;
 * :mod:`.planning` — before a run: the run model, the preflight estimate, ``plan``;
-* :mod:`.study` — a study of cases on dask.distributed: file, case, runner, table;
+* :mod:`pfem_skfem.cutting.study` — a study of cases on dask.distributed: file, case, runner, table;
 * :mod:`.cli` — the ``pfem-skfem`` command.
 """
 

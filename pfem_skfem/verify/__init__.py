@@ -5,7 +5,7 @@
 * :mod:`.analysis` — the error bar of one output: which procedure for which convergence, the
   safety factor against the formal order, the step check, the stopping rule, the recommendation;
 * :mod:`.levels` — the mesh levels of a scene: h_min and the initial spacings scaled by R^k;
-* :mod:`.study` — a verification on disk, as a study of its levels (one case folder each);
+* :mod:`pfem_skfem.verify.study` — a verification on disk, as a study of its levels (one case folder each);
 * :mod:`.procedure` — ``pfem-skfem verify``: levels coarsest first until the bars are small enough;
 * :mod:`.report` — ``verify.md``, ``verify.csv``, ``verify.json``.
 

@@ -6,7 +6,7 @@ small enough, the levels are spent or the time is.
    bounds refuse is reported and left out; fewer than two runnable levels is a
    :class:`VerifyError` before any work.
 2. The first three levels (the fewest with an observed order) run together as one batch of the
-   verification's study (:mod:`.study`, through the study runner on one dask client), then one
+   verification's study (:mod:`pfem_skfem.verify.study`, through the study runner on one dask client), then one
    level at a time. After every batch each requested output is judged (:func:`~.analysis.analyse`).
 3. The verification stops when every requested output's bar on the finest level done is below the
    tolerance (with three levels or more: a two-level bar has no observed order behind it), when

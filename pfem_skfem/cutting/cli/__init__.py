@@ -1,5 +1,5 @@
-"""The ``pfem-skfem`` command: :mod:`.commands` (run, resume, check, plan, plot), :mod:`.study`
-and :mod:`.verify`."""
+"""The ``pfem-skfem`` command: :mod:`.commands` (run, resume, check, plot, animate, plan),
+:mod:`pfem_skfem.cutting.cli.study` and :mod:`pfem_skfem.cutting.cli.verify`."""
 
 from .commands import main
 
