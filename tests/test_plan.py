@@ -73,6 +73,10 @@ def test_plan_command_calibrates_both_schemes_and_recommends_one(capsys):
         keys = out["settings"][scheme]["keys"]
         assert keys["[scheme] name"] == scheme and float(keys["[mesh] h_min_mm"]) > 0
         assert max(abs(v) for v in out["settings"][scheme]["error_pct"].values()) <= 2.0
+    # the mesh the error model asks for: the least over the forces, the demo within the fitted scenes
+    mesh = out["mesh"]
+    assert mesh["h_min_mm"] == min(v["h_min_mm"] for v in mesh["per_output"].values()) > 0
+    assert mesh["outside"] == []
     assert main(["plan", str(demo_scene_path()), "--tolerance", "0"]) == 2
     assert "--tolerance = 0 must be > 0" in capsys.readouterr().err
 

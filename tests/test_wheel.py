@@ -43,6 +43,7 @@ def test_the_wheel_holds_the_package_data(wheel_install):
     names = set(zipfile.ZipFile(wheel).namelist())
     assert "pfem_skfem/scenes/demo.toml" in names
     assert "pfem_skfem/cutting/planning/data/speed_accuracy_10.csv" in names
+    assert "pfem_skfem/cutting/planning/data/error_model.csv" in names
     assert not any(n.startswith(("validation/", "tests/")) for n in names)
 
 
@@ -62,3 +63,4 @@ def test_plan_from_the_wheel_gives_measured_settings(wheel_install, tmp_path):
     for scheme in ("explicit", "implicit"):
         assert out["settings"][scheme]["keys"]["[scheme] name"] == scheme
     assert out["recommended"] in ("explicit", "implicit", "either")
+    assert out["mesh"]["h_min_mm"] > 0          # the error model's points ship too

@@ -28,7 +28,9 @@ turn on the same scene: a recommendation now holds only when the measured spread
 
 Settings that keep the forces within a tolerance come from the measured trade study, shipped with
 the package (:mod:`.trade`), as scene keys and values; the plan says which cut they were measured
-on.
+on. The mesh the scene itself needs comes from the error model learnt from the verified scenes
+(:mod:`.error_model`), which says when the scene lies outside them and sends it to ``pfem-skfem
+verify``.
 """
 
 from __future__ import annotations
@@ -39,6 +41,7 @@ import time
 from dataclasses import asdict
 
 from .budget import format_duration
+from .error_model import mesh_for_tolerance
 from .run_model import Calibration, predict
 from .trade import TRADE_SCENE, cheapest_within, read_trade_table
 from ..scene import Scene, SceneError
@@ -183,7 +186,8 @@ def plan(scene: Scene, *, schemes=("explicit", "implicit"), tolerance: float = 2
     if repeats < 1:
         raise ValueError(f"repeats = {repeats} must be >= 1")
     out = {"scene": scene.name, "travel_mm": scene.cut.travel_mm,
-           "speed_m_s": scene.cut.speed_m_s, "tolerance_pct": tolerance, "schemes": {}}
+           "speed_m_s": scene.cut.speed_m_s, "scene_h_min_mm": scene.mesh.h_min_mm,
+           "tolerance_pct": tolerance, "schemes": {}}
     runnable = []
     for scheme in schemes:
         try:
@@ -216,6 +220,8 @@ def plan(scene: Scene, *, schemes=("explicit", "implicit"), tolerance: float = 2
     else:
         out["settings"] = ("no trade study measured: the scene's own settings are used; "
                            "`pfem-skfem verify SCENE` measures their error bar")
+    # the mesh this scene needs, by the error model learnt from the verified scenes
+    out["mesh"] = mesh_for_tolerance(scene, tolerance)
     return out
 
 
@@ -235,6 +241,19 @@ def describe(result: dict) -> str:
                      f"ms/step and {p['remeshes']} remeshes: {format_duration(p['wall_s'])} of wall time, "
                      f"{format_duration(p['cpu_s'])} of CPU (wall/CPU {c['wall_per_cpu']:.2f} in the calibration)")
     lines.append(f"recommended: {result['recommended']} ({result['why']})")
+    mesh = result.get("mesh")
+    if mesh is not None:
+        if mesh["h_min_mm"] is None:
+            lines.append(f"mesh: {'; '.join(mesh['outside'])}: {mesh['advice']}")
+        else:
+            parts = ", ".join(f"{o.split('_')[0]} {v['h_min_mm']:.3g} mm (the bound at the "
+                              f"scene's h_min {result['scene_h_min_mm']:g} mm: "
+                              f"{v['bound_pct_at_scene']:.2g} %)"
+                              for o, v in mesh["per_output"].items())
+            lines.append(f"mesh: h_min at most {mesh['h_min_mm']:.3g} mm for F_c and F_f within "
+                         f"{result['tolerance_pct']:g} % by the error model ({parts}); "
+                         f"{mesh['advice']}")
+            lines.extend(f"  outside: {why}" for why in mesh["outside"])
     settings = result["settings"]
     if isinstance(settings, str):
         lines.append("settings: " + settings)
