@@ -64,3 +64,27 @@ def test_plan_from_the_wheel_gives_measured_settings(wheel_install, tmp_path):
         assert out["settings"][scheme]["keys"]["[scheme] name"] == scheme
     assert out["recommended"] in ("explicit", "implicit", "either")
     assert out["mesh"]["h_min_mm"] > 0          # the error model's points ship too
+
+
+def test_verify_from_the_wheel_on_a_users_scene(wheel_install, tmp_path):
+    """``pfem-skfem verify`` of a wheel on a scene written by the user (a short cut of the demo
+    with another rake): stdout is the documented JSON alone."""
+    _, target = wheel_install
+    env = dict(os.environ, PYTHONPATH=str(target))
+    make = ("from pfem_skfem.cutting import demo_scene_path, load_scene\n"
+            "s = load_scene(demo_scene_path()).replace(scene={'name': 'mine'}, cut={'travel_mm': 0.012},"
+            " tool={'rake_angle_deg': 5.0}, output={'plots': False, 'checkpoint_every_mm': 0.004,"
+            " 'steady_window_mm': [0.006, 0.012], 'frame_every_mm': 0.006})\n"
+            "open('mine.toml', 'w').write(s.to_toml())\n")
+    subprocess.run([sys.executable, "-c", make], cwd=tmp_path, env=env, check=True, timeout=120)
+    res = _run(target, tmp_path, "verify", "mine.toml", "--out", "v", "--levels", "3",
+               "--workers", "1", "--outputs", "Fc,Ff", "--no-step-check", "--json")
+    assert res.returncode == 0, res.stderr[-2000:]
+    rep = json.loads(res.stdout)
+    assert set(rep["outputs"]) == {"Fc_N_per_mm", "Ff_N_per_mm"}
+    for o in rep["outputs"].values():
+        assert {"value", "extrapolated", "error_bar_pct", "order", "convergence"} <= set(o)
+    assert len(rep["levels"]) == 3 and all(lv["h_min_mm"] > 0 and lv["cpu_s_per_mm"] > 0
+                                           for lv in rep["levels"])
+    assert {"h_min_mm", "cpu_s_per_mm", "estimated_error_pct", "reason"} <= set(rep["recommended"])
+    assert (tmp_path / "v" / "verify.json").is_file() and (tmp_path / "v" / "verify.md").is_file()
