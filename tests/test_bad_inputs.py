@@ -174,10 +174,16 @@ def test_conventions(capsys):
     assert cli.main(["--version"]) == 0
     from pfem_skfem import __version__
     assert capsys.readouterr().out.strip() == f"pfem-skfem {__version__}"
-    for sub in ("run", "check", "resume", "plot"):
+    # every command the parser has is listed in the top-level help, and says its exit codes
+    import argparse
+    parser = cli._parser()
+    subs = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction)).choices
+    assert set(subs) == {"run", "check", "resume", "plot", "animate", "plan", "study", "verify"}
+    for sub in subs:
+        assert f"pfem-skfem {sub} " in out, sub
         assert cli.main([sub, "--help"]) == 0
         text = capsys.readouterr().out
-        assert "``" not in text and "exit codes:" in text
+        assert "``" not in text and "exit codes:" in text, sub
 
 
 def test_python_dash_m(tmp_path):
