@@ -26,7 +26,7 @@ from ..cutting.study import Study, case_state, parse_study, prepare_study, read_
 from .analysis import OUTPUTS, output_value
 from .levels import Level
 
-__all__ = ["level_row", "open_verification", "study_text", "case_name", "STEP_FACTOR"]
+__all__ = ["level_row", "open_verification", "study_text", "case_name", "window_drift", "STEP_FACTOR"]
 
 #: the step check runs the finest level with this many times the steps per mm (half the step)
 STEP_FACTOR = 2.0
@@ -90,7 +90,7 @@ def open_verification(scene: Scene, scheme: str, levels: list[Level], ratio: flo
     return study
 
 
-def _window_drift(run_dir: Path, window) -> dict:
+def window_drift(run_dir: Path, window) -> dict:
     """|mean over the first half − mean over the second half| of the raw steady forces in their
     window (N/mm): the part of a level's force that is not the mesh's. Empty without data."""
     from ..io import read_forces
@@ -131,5 +131,5 @@ def level_row(folder: Path, name: str, level: Level) -> dict:
             "particles_end": s.get("particles_end"), "travel_mm": travel, "cpu_s": cpu,
             "cpu_s_per_mm": cpu / travel if done and cpu and travel else None,
             "outputs": {o.key: output_value(s, o.key) if done else None for o in OUTPUTS.values()},
-            "noise": _window_drift(case_dir / "run", window) if done and window else {},
+            "noise": window_drift(case_dir / "run", window) if done and window else {},
             "cause": meta.get("failure")}

@@ -118,23 +118,6 @@ def _paper(speed, scheme, column):
     return None
 
 
-def _window_drift(run_dir: Path, window) -> dict:
-    """|mean of the first half − mean of the second half| of the raw F_c, F_f samples in the steady
-    window (N/mm); empty if the forces or the window are not there."""
-    try:
-        data = read_forces(run_dir / "forces.csv")
-        a, b = map(float, window)
-    except (OSError, ValueError, TypeError):
-        return {}
-    t = data["travel_mm"]
-    m = 0.5 * (a + b)
-    first, second = (t >= a) & (t <= m), (t > m) & (t <= b)
-    if not first.any() or not second.any():
-        return {}
-    return {c: float(abs(data[c][first].mean() - data[c][second].mean()))
-            for c in ("Fc_N_per_mm", "Ff_N_per_mm")}
-
-
 def _enrich(folder: Path, row: dict) -> dict:
     """A table row with its mesh, speed, travel, window, chip thickness and window drift."""
     r = renamed(dict(row))
@@ -167,7 +150,9 @@ def _enrich(folder: Path, row: dict) -> dict:
     window = ((summary.get("steady") or {}).get("window_mm") or override_window
               or scene.get("output", {}).get("steady_window_mm"))
     r["window_mm"] = list(window) if window else None
-    r["drift"] = _window_drift(case_dir / "run", window) if window else {}
+    from pfem_skfem.verify.study import window_drift
+
+    r["drift"] = window_drift(case_dir / "run", window) if window else {}
     chip_now = _chip_now(case_dir / "run") if r.get("state") == "done" else None
     if chip_now:
         r["chip_thickness_mm"] = chip_now["thickness_mm"]
