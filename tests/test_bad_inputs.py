@@ -268,7 +268,7 @@ def test_the_input_battery_has_nothing_silent_and_no_traceback(tmp_path):
 
 def test_the_fault_battery_has_nothing_silent_and_no_traceback(tmp_path):
     """The battery's faults in a run folder (each file of an interrupted tiny cut deleted,
-    truncated, overwritten with garbage or replaced by a folder, then resume or plot): each is
+    truncated, overwritten with garbage or replaced by a folder, then resume, plot or animate): each is
     refused naming the file, or succeeds where the file is not needed."""
     from conftest import validation_script
 
@@ -282,7 +282,7 @@ def test_the_fault_battery_has_nothing_silent_and_no_traceback(tmp_path):
         outcomes.setdefault(outcome, []).append(f"{command} {file} {fault} (exit {code}): {message}")
     assert set(outcomes) == {"refused", "valid"}, {k: v[:5] for k, v in outcomes.items()
                                                    if k not in ("refused", "valid")}
-    assert len(outcomes["refused"]) + len(outcomes["valid"]) == 64
+    assert len(outcomes["refused"]) + len(outcomes["valid"]) == 3 * 8 * 4   # commands, files, faults
 
 
 def test_a_misspelt_key_or_section_gets_a_suggestion(tmp_path, capsys):

@@ -24,7 +24,7 @@ import numpy as np
 from .frame_fields import field_name, frame_fields, vec3, vtk_array_name
 from .files import atomic_write_bytes
 
-__all__ = ["Frame", "VTKSeries", "read_frame", "write_tool_vtu", "write_vtu"]
+__all__ = ["Frame", "VTKSeries", "read_frame", "read_vtu_mesh", "write_tool_vtu", "write_vtu"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -226,6 +226,25 @@ def write_vtu(path, points, triangles, point_data, cell_data, field_data=None) -
     atomic_write_bytes(path, _with_field_data(_meshio_bytes(path, mesh), field_data))
 
 
+def read_vtu_mesh(path):
+    """``meshio.read`` of a ``.vtu`` file, with a damaged file reported as a ValueError naming it.
+
+    meshio ends the process (``sys.exit(1)``) on a file it cannot parse, and raises many other
+    kinds on a cut one: here each is a ValueError that says which file, so that a command can
+    refuse it in one line. A missing file or a folder stays an OSError.
+    """
+    import meshio
+
+    try:
+        return meshio.read(path)
+    except OSError:
+        raise
+    except (Exception, SystemExit) as err:  # noqa: BLE001 - see the docstring
+        why = "" if isinstance(err, SystemExit) else f" ({type(err).__name__}: {err})"
+        raise ValueError(f"{path} is not a readable .vtu file{why}: it is truncated or "
+                         f"overwritten") from None
+
+
 def read_frame(path) -> tuple[np.ndarray, np.ndarray, dict, dict, dict]:
     """Read a ``.vtu`` frame written by :func:`write_vtu`, its fields under their plain names.
 
@@ -246,9 +265,7 @@ def read_frame(path) -> tuple[np.ndarray, np.ndarray, dict, dict, dict]:
     field_data : dict of str -> ndarray
         Frame-level values: ``time`` (s), ``travel`` (mm), ``step``.
     """
-    import meshio
-
-    m = meshio.read(path)
+    m = read_vtu_mesh(path)
     cell = {field_name(k): np.asarray(v[0]) for k, v in m.cell_data.items()}
     point = {field_name(k): np.asarray(v) for k, v in m.point_data.items()}
     return (np.asarray(m.points)[:, :2], np.asarray(m.cells_dict["triangle"]), point, cell,

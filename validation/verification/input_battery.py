@@ -155,7 +155,21 @@ def cases() -> list[Case]:
         ("resume a folder without checkpoint", ["resume", "."], ("no checkpoint",)),
         ("plot no folder", ["plot", "nope"], ("nope",)),
         ("plot bad frame", ["plot", "nope", "--frame", "x"], ("--frame",)),
+        ("plot --out is a file", ["plot", ".", "--out", "{scene}"], ("not a run folder", "scene.toml")),
+        ("animate no folder", ["animate", "nope"], ("nope",)),
+        ("animate unknown field", ["animate", ".", "--field", "temprature"], ("--field",)),
+        ("animate bad suffix", ["animate", ".", "--out", "chip.avi"], ("--out", ".gif")),
+        ("animate fps 0", ["animate", ".", "--fps", "0"], ("--fps",)),
+        ("animate fps not a number", ["animate", ".", "--fps", "x"], ("--fps",)),
+        ("animate a folder without frames", ["animate", "."], ("scene.toml", "frame")),
         ("plan bad tolerance", ["plan", "{scene}", "--tolerance", "x"], ("--tolerance",)),
+        ("verify no scene", ["verify", "nope.toml", "--out", "v"], ("nope.toml",)),
+        ("verify tolerance 0", ["verify", "{scene}", "--out", "v", "--tolerance", "0"], ("--tolerance",)),
+        ("verify ratio 1", ["verify", "{scene}", "--out", "v", "--ratio", "1"], ("--ratio",)),
+        ("verify levels 1", ["verify", "{scene}", "--out", "v", "--levels", "1"], ("--levels",)),
+        ("verify unknown output", ["verify", "{scene}", "--out", "v", "--outputs", "Fx"], ("--outputs", "Fx")),
+        ("verify workers and scheduler", ["verify", "{scene}", "--out", "v", "--workers", "1",
+                                          "--scheduler", "tcp://127.0.0.1:1"], ("--workers", "--scheduler")),
         ("study no file", ["study", "nope.toml"], ("nope.toml",)),
         ("study a scene file", ["study", "{scene}"], ("[study]", "study")),
         ("study workers 0", ["study", "{scene}", "--workers", "0"], ("--workers",)),
@@ -193,6 +207,13 @@ FAULT_VALID = {
     ("plot", "frames/frame_000000.vtu"): {"truncated", "garbage"},
     ("plot", ".pfem_skfem_run"): set(FAULTS),
     ("plot", ".pfem_skfem_lock"): {"deleted", "truncated", "garbage"},
+    # animate draws from the frames and the scene alone, as plot does (no force log needed)
+    ("animate", "checkpoint.npz"): set(FAULTS),
+    ("animate", "forces.csv"): set(FAULTS),
+    ("animate", "summary.json"): set(FAULTS),
+    ("animate", "frames/frame_000000.vtu"): set(),
+    ("animate", ".pfem_skfem_run"): set(FAULTS),
+    ("animate", ".pfem_skfem_lock"): {"deleted", "truncated", "garbage"},
 }
 
 
@@ -230,8 +251,8 @@ def _inject(path: Path, fault: str) -> None:
 
 
 def fault_cases() -> list[tuple[str, str, str]]:
-    return [(command, file, fault) for command in ("resume", "plot") for file in FAULT_FILES
-            for fault in FAULTS]
+    return [(command, file, fault) for command in ("resume", "plot", "animate")
+            for file in FAULT_FILES for fault in FAULTS]
 
 
 def run_fault(base: Path, command: str, file: str, fault: str, folder: Path) -> tuple[str, int | None, str]:
@@ -327,8 +348,8 @@ def main(argv=None) -> int:
             lines.append(f"| {case.name} | {outcome} | {code} | {msg} |")
         lines += ["", "## Faults in a run folder", "",
                   f"{len(faults)} faults: a copy of an interrupted tiny cut with one file of it deleted, "
-                  f"truncated to half, overwritten with garbage or replaced by a folder, then `resume` or "
-                  f"`plot`: " + ", ".join(f"**{fault_counts[o]} {o}**" for o in OUTCOMES) + ".", "",
+                  f"truncated to half, overwritten with garbage or replaced by a folder, then `resume`, "
+                  f"`plot` or `animate`: " + ", ".join(f"**{fault_counts[o]} {o}**" for o in OUTCOMES) + ".", "",
                   "| fault | outcome | exit | message (last line) |", "|---|---|---|---|"]
         for name, outcome, code, message in faults:
             msg = message.replace("|", "\\|").replace("\n", " ")[:200]

@@ -18,9 +18,10 @@ from pathlib import Path
 import numpy as np
 
 from ...io import FIELDS, read_frame, read_text_input
+from ...io.vtk import read_vtu_mesh
 from ...io.plots import DIVERGING, cutting_zone
 from .folder import lock_run_folder
-from .replot import frame_files
+from .replot import _check_against_checkpoint, frame_files
 
 __all__ = ["ANIMATION_SUFFIXES", "animate_run", "chip_animation", "writer_for"]
 
@@ -58,12 +59,11 @@ def _frames(run: Path, field: str):
     tools = {}
     tool_pvd = run / "frames" / "tool.pvd"
     if tool_pvd.is_file():
-        import xml.etree.ElementTree as ET
-        for d in ET.parse(tool_pvd).getroot().find("Collection").iter("DataSet"):
-            tools[float(d.get("timestep"))] = tool_pvd.parent / d.get("file")
+        from ...io import VTKSeries
+        tools = {f.time: tool_pvd.parent / f.file for f in VTKSeries.listed(tool_pvd.parent, "tool")}
     out = []
     for t, path in listed:
-        points, tri, pd, cd, fd = read_frame(path)
+        points, tri, pd, cd, fd = read_frame(path)      # a damaged file: a ValueError naming it
         if field in pd:
             values, loc = np.asarray(pd[field], dtype=float), "point"
         elif field in cd:
@@ -75,18 +75,23 @@ def _frames(run: Path, field: str):
             values = np.linalg.norm(values, axis=1)   # a vector by its magnitude
         outline = None
         if t in tools and tools[t].is_file():
-            import meshio
-            outline = np.asarray(meshio.read(tools[t]).points)[:, :2]
+            outline = np.asarray(read_vtu_mesh(tools[t]).points)[:, :2]
         travel = float(fd["travel"][0]) if "travel" in fd else float("nan")
         out.append((t, travel, points, tri, values, loc, outline))
     return out
 
 
-def _window(run: Path, frames) -> tuple[float, float, float, float]:
-    """The fixed window: the cutting zones of the first and the last frame joined (mm)."""
+def _scene(run: Path):
+    """The run's scene, checked to be the one its checkpoint and frames were written with."""
     from ..scene import SceneError, parse_scene
 
     scene = parse_scene(read_text_input(run / "scene.toml", "scene", SceneError))
+    _check_against_checkpoint(run, scene, forces=False)
+    return scene
+
+
+def _window(scene, frames) -> tuple[float, float, float, float]:
+    """The fixed window: the cutting zones of the first and the last frame joined (mm)."""
     tool0, depth = scene.tool(), scene.cut.depth_mm
     first = cutting_zone(tool0.position(frames[0][0]), depth)
     last = cutting_zone(tool0.position(frames[-1][0]), depth)
@@ -147,8 +152,9 @@ def chip_animation(run_dir, field: str = "temperature", *, fps: float = 8.0, dpi
     run = Path(run_dir)
     if not (run / "scene.toml").is_file():
         raise FileNotFoundError(f"no scene.toml in {run}: not a run folder")
+    scene = _scene(run)                  # before any frame is read: the run's own, or refused
     frames = _frames(run, field)
-    box = _window(run, frames)
+    box = _window(scene, frames)
     centred = field in DIVERGING
     clim = _run_range(frames, box, centred)
     _, unit, label = FIELDS.get(field, (None, "?", field))

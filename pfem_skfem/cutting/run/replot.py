@@ -9,7 +9,6 @@ Backs ``pfem-skfem plot RUN [--frame N]``.
 
 from __future__ import annotations
 
-import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import numpy as np
@@ -26,13 +25,14 @@ REPLOT_FORCES = "forces_replot.png"
 
 
 def frame_files(run_dir) -> list[tuple[float, Path]]:
-    """``(time s, path)`` of every frame listed in ``<run_dir>/frames/frame.pvd``, in order."""
+    """``(time s, path)`` of every frame listed in ``<run_dir>/frames/frame.pvd``, in order; a
+    damaged collection is a ValueError naming it."""
+    from ...io import VTKSeries
+
     pvd = Path(run_dir) / "frames" / "frame.pvd"
     if not pvd.is_file():
         raise FileNotFoundError(f"no frame collection in {run_dir} (expected {pvd})")
-    root = ET.parse(pvd).getroot()
-    return [(float(d.get("timestep")), pvd.parent / d.get("file"))
-            for d in root.find("Collection").iter("DataSet")]
+    return [(f.time, pvd.parent / f.file) for f in VTKSeries.listed(pvd.parent, "frame")]
 
 
 def _check_against_checkpoint(run: Path, scene, forces: bool) -> None:
