@@ -58,8 +58,13 @@ class EnergyBalance:
         self._fc_prev = contact_force
         self._dx_prev = dx
 
-    def check(self, s: State, ke: float, contact_force: np.ndarray):
+    def check(self, s: State, ke: float, contact_force: np.ndarray, judge: bool = True):
         """Judge the balance of state ``s``; raise :class:`NumericalFailure` (kind ``"energy"``).
+
+        ``judge=False`` books the contact work of the step and records the balance in
+        :attr:`last` without judging it: a subcycled step (:mod:`.subcycling`) is balanced only
+        where every class is synchronised, between those states the velocity of a slow node and
+        the work of a slow element are half a step of their class away from each other.
 
         The balance is kept per mesh (a remesh's transfer does not conserve energy), but Belytschko
         judges it against the energies accumulated since the start of the run: a caller that
@@ -93,7 +98,7 @@ class EnergyBalance:
         self.last = (float(s.t), float(signed), float(scale))
         # the first steps after a sudden start carry an O(h) start-up imbalance (≈10 % at step 1,
         # < 1 % by step 10 for an impulsive velocity); an unstable mode grows without bound
-        if self.steps > self._grace_until and not impact and scale > 0.0 \
+        if judge and self.steps > self._grace_until and not impact and scale > 0.0 \
                 and imbalance > self.tolerance * scale and imbalance > 1e-15:
             raise NumericalFailure(
                 f"energy balance violated: |ΔKE + W_int − W_ext| = {imbalance:.3e} mJ is "
