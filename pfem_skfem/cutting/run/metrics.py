@@ -130,6 +130,10 @@ def summary(run, status: str) -> dict:
         st = run.stable
         out["stable_step_s"] = {"paper": st.paper, "element": st.element, "global": st.global_,
                                 "used": st.used, "rule": st.rule}
+        schedule = getattr(run.integrator, "schedule", None)
+        if schedule is not None:
+            # the classes of the current mesh (elements per class 0..K) and its element updates
+            out["subcycling"] = schedule()
     try:
         out["steady"] = steady_forces(run.out / "forces.csv", run.scene.steady_window)
     except Exception as err:  # no force samples yet

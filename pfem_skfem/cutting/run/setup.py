@@ -16,6 +16,7 @@ import numpy as np
 
 from ...contact import SelfContact, Tool, ToolContact
 from ...fem import Dirichlet, Problem, State, ThermalDirichlet
+from ...integrators.subcycling import SubcycledExplicitIntegrator
 from ...integrators import (ExplicitIntegrator, ImplicitIntegrator, NewtonOptions, StableStep,
                             TimeIntegrator, stable_time_step)
 from ...material import JohnsonCook
@@ -148,8 +149,14 @@ def build_mesh_objects(scene: Scene, material: JohnsonCook, state: State, triang
         est = stable_time_step(problem, x, cfl=ex.cfl, rule=ex.time_step_rule, mass_scaling=f)
         # Belytschko's balance is judged against the energy of the whole run (the tool's work
         # so far), not against the few steps of work on this mesh
-        integrator = ExplicitIntegrator(problem, state, est.used, contact=timed,
-                                        energy_scale_floor=tool_work_mJ, assembly=assembly, mass_scaling=f)
+        if ex.subcycling:
+            # classes rebuilt on every mesh; the contact candidates take class 0
+            integrator = SubcycledExplicitIntegrator(problem, state, est.used, contact=timed,
+                                                     energy_scale_floor=tool_work_mJ, density_factor=f,
+                                                     cfl=ex.cfl)
+        else:
+            integrator = ExplicitIntegrator(problem, state, est.used, contact=timed,
+                                            energy_scale_floor=tool_work_mJ, assembly=assembly, mass_scaling=f)
         return MeshObjects(problem, boundary, integrator, est)
     imp = scene.implicit
     opts = NewtonOptions(tol=imp.tolerance, correction_tol=imp.correction_tolerance,

@@ -220,6 +220,12 @@ SCHEMA: dict[str, dict[str, Key]] = {
                                           doc="with mass_scaling > 1, the run stops when the chip's "
                                               "kinetic energy exceeds this fraction of the internal "
                                               "energy (tool work less kinetic energy)"),
+        # multi-time-step integration (integrators/subcycling.py): elements in classes of step
+        # dt*2^k, each updated at its own step; nodal_pressure or irreducible only (the mixed
+        # element's pressure solve couples every node each step). Off: the single-step scheme,
+        # bit for bit
+        "subcycling": Key(bool, False, doc="update each element at its own class's step dt·2^k "
+                                           "(formulation nodal_pressure or irreducible; explicit only)"),
     },
     "implicit": {
         # at least 1/(2 h_min): the tool moves at most 2 h_min per step (meaning.py,
