@@ -149,3 +149,22 @@ def test_free_block_momentum_is_exact_and_a_linear_field_stays_linear():
     scale_u, scale_s = np.abs(sa.u).max(), np.abs(sa.stress).max()
     np.testing.assert_allclose(s.u, sa.u, rtol=0, atol=1e-3 * scale_u)
     np.testing.assert_allclose(s.stress, sa.stress, rtol=0, atol=0.8 ** 2 * scale_s)
+
+
+def test_the_scene_refuses_subcycling_where_it_does_not_apply_and_warns_where_it_does():
+    """Subcycling needs the element without a global pressure solve and the explicit scheme: the
+    mixed element or the implicit scheme with it are refused naming the key; where it runs, the
+    scene warns that it is experimental."""
+    from pfem_skfem.cutting import demo_scene_path, load_scene
+    from pfem_skfem.cutting.scene import SceneError, scene_warnings
+
+    demo = load_scene(demo_scene_path())
+    with pytest.raises(SceneError, match=r"\[explicit\] subcycling = true runs with \[scheme\] "
+                                         r"formulation = 'nodal_pressure' only"):
+        demo.replace(scheme={"name": "explicit"}, explicit={"subcycling": True})
+    with pytest.raises(SceneError, match=r"subcycling = true applies to the explicit scheme only"):
+        demo.replace(scheme={"name": "implicit"}, explicit={"subcycling": True})
+    ok = demo.replace(scheme={"name": "explicit", "formulation": "nodal_pressure"},
+                      explicit={"subcycling": True})
+    assert any("subcycling = true is experimental" in w for w in scene_warnings(ok))
+    assert not any("subcycling" in w for w in scene_warnings(demo))

@@ -38,6 +38,14 @@ def check_formulation(scene: "Scene", scheme: str) -> None:
     if formulation == "nodal_pressure" and scheme == "implicit":
         raise SceneError("[scheme] formulation = 'nodal_pressure' runs with the explicit scheme only "
                          "(name = 'explicit'); the implicit scheme takes 'mixed' or 'irreducible'")
+    if scene.explicit.subcycling and scheme == "explicit" and formulation != "nodal_pressure":
+        raise SceneError(f"[explicit] subcycling = true runs with [scheme] formulation = "
+                         f"'nodal_pressure' only: the {formulation!r} element's pressure is one "
+                         f"global solve over the whole mesh at every step, which subcycling cannot "
+                         f"split (integrators/subcycling.py)")
+    if scene.explicit.subcycling and scheme == "implicit":
+        raise SceneError("[explicit] subcycling = true applies to the explicit scheme only: the "
+                         "implicit scheme's step is not limited by the smallest element")
     if f != 1.0 and scheme == "implicit":
         raise SceneError(f"[explicit] mass_scaling = {f!r} applies to the explicit scheme only: the "
                          f"implicit scheme must run with mass_scaling = 1 (its step is not limited "
@@ -149,6 +157,12 @@ def scene_warnings(scene: "Scene") -> list[str]:
                    f"Johnson–Cook law is fitted from T_room up and is clamped there (the strength "
                    f"of a cold workpiece is that at T_room)")
     ex = scene.explicit
+    if ex.subcycling and scene.scheme.name == "explicit":
+        out.append("[explicit] subcycling = true is experimental: momentum is exact and the "
+                   "energy balance is checked, but the stress at the interfaces between step "
+                   "classes departs from the single-step result (tests/test_subcycling.py "
+                   "measures it on a refined block), and its forces on a cut are not yet "
+                   "measured against the single-step ones")
     if ex.mass_scaling > 1.0 and scene.scheme.name == "explicit":
         out.append(f"[explicit] mass_scaling = {ex.mass_scaling:g}: the chip carries "
                    f"{ex.mass_scaling:g} times its physical inertia (the paper did not scale the "
