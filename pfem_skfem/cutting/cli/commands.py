@@ -289,7 +289,7 @@ def _prepare_resume(args):
     """Validate the run folder and its checkpoint; return (out, start) with start() the run."""
     from ..run import checkpoint
     from ..run import resume_run
-    from ..scene import check_formulation, parse_scene
+    from ..scene import SceneError, check_formulation, parse_scene
 
     out = Path(args.dir)
     if out.exists() and not out.is_dir():
@@ -303,7 +303,10 @@ def _prepare_resume(args):
         text = (out / "scene.toml").read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as err:
         raise OutputError(f"the scene of the run, {out / 'scene.toml'}, is unreadable: {err}") from None
-    scene = parse_scene(text)
+    try:
+        scene = parse_scene(text)
+    except SceneError as err:     # the run's own scene, damaged since: name the file
+        raise SceneError(f"the scene of the run, {out / 'scene.toml'}: {err}", err.problems) from None
     if args.scheme is not None:
         check_formulation(scene, args.scheme)     # what the other scheme lacks, before any work
     try:

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ...io import FIELDS, read_frame, read_text_input
+from ...io import FIELDS, read_frame
 from ...io.vtk import read_vtu_mesh
 from ...io.plots import DIVERGING, cutting_zone
 from .folder import lock_run_folder
@@ -83,9 +83,9 @@ def _frames(run: Path, field: str):
 
 def _scene(run: Path):
     """The run's scene, checked to be the one its checkpoint and frames were written with."""
-    from ..scene import SceneError, parse_scene
+    from ..scene import load_scene
 
-    scene = parse_scene(read_text_input(run / "scene.toml", "scene", SceneError))
+    scene = load_scene(run / "scene.toml")
     _check_against_checkpoint(run, scene, forces=False)
     return scene
 

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ...io import plot_field_data, plot_forces, read_frame, read_text_input
+from ...io import plot_field_data, plot_forces, read_frame
 from . import checkpoint
 from .folder import RunFolderError, lock_run_folder, lost_outputs
 
@@ -101,12 +101,12 @@ def plot_run(run_dir, frame: int | None = None, *, out_dir=None, forces: bool = 
 
 
 def _plot(run: Path, out: Path, frame, forces: bool, fields, replace: bool) -> dict:
-    from ..scene import SceneError, parse_scene
+    from ..scene import load_scene
 
     scene_file = run / "scene.toml"
     if not scene_file.is_file():
         raise FileNotFoundError(f"no scene.toml in {run}: not a run folder")
-    scene = parse_scene(read_text_input(scene_file, "scene", SceneError))
+    scene = load_scene(scene_file)
     _check_against_checkpoint(run, scene, forces)
     out.mkdir(parents=True, exist_ok=True)
     listed = frame_files(run)

@@ -478,7 +478,11 @@ def load_scene(path: str | Path, scheme: str | None = None) -> Scene:
     parse_scene : the same from TOML text.
     Scene.replace : a validated edit of a loaded scene.
     """
-    return parse_scene(read_text_input(path, "scene", SceneError), scheme)
+    text = read_text_input(path, "scene", SceneError)
+    try:
+        return parse_scene(text, scheme)
+    except SceneError as err:           # which file, for a user with several
+        raise SceneError(f"{path}: {err}", err.problems) from None
 
 
 def demo_scene_path() -> Path:
