@@ -19,6 +19,16 @@ that its numba cache is compiled only once) and runs the same measurement (this 
 ``PYTHONPATH`` = that worktree) in a subprocess, one after the other on the same checkpoint; both
 measurements run single-thread (BLAS, MKL, OpenMP, numba). The checkpoint is read with the
 revision's own reader (``pfem_skfem.cutting.run.checkpoint``), which is the same format back to d91130f.
+
+The checkpoint's ``scene.toml`` is written by today's schema; a revision refuses keys it does not
+know. Each revision gets the scene translated to its schema (read from ``git show REV:<schema
+file>``, :func:`revision_schema`; :func:`scene_for_revision`): a key the revision lacks is dropped
+if the scene's value is what that revision does without it (``SCENE_KEYS_ADDED``: the built-in
+behaviour of the revisions before the key), if it is a numerical control (a tolerance, the
+predictor, modified Newton: the revision then runs its own solver, whose cost is what the
+comparison measures) or if it does not act in the scene (a key of the other scheme, of a contact
+law not chosen); a model key whose value differs from the revision's built-in behaviour is refused
+by name (the revision cannot compute the same model), as is a key with no record here.
 """
 
 from __future__ import annotations
@@ -32,6 +42,7 @@ import subprocess
 import sys
 import tempfile
 import time
+import tomllib
 from collections import defaultdict
 from pathlib import Path
 
@@ -72,6 +83,112 @@ PHASES = {
         "residual": ["pfem_skfem.integrators.implicit:ImplicitIntegrator._evaluate"],
     },
 }
+
+
+#: the revision's schema file, newest layout first (``git show REV:path``)
+SCHEMA_FILES = ("pfem_skfem/cutting/scene/schema.py", "pfem_skfem/cutting/scene.py")
+
+
+def _always(scene: dict) -> bool:
+    return True
+
+
+def _augmented(scene: dict) -> bool:
+    return scene.get("tool", {}).get("contact", "augmented") == "augmented"
+
+
+#: keys added to the scene since d91130f (the oldest revision this script claims):
+#: (section, key) -> (schemes it acts on, kind, built-in value, acts(scene dict) -> bool).
+#: kind "model": revisions without the key behave as the built-in value (None: as no value of it);
+#: "control": a numerical control or guard that does not define the model.
+SCENE_KEYS_ADDED = {
+    ("tool", "contact"): (("implicit",), "model", "penalty", _always),   # Eq. 86's penalty
+    ("tool", "penalty_E_hmin"): (("implicit",), "model", None,
+                                 lambda sc: _augmented(sc) or sc.get("physics", {}).get("self_contact", False)),
+    ("tool", "penetration_tol_mm"): (("implicit",), "model", None, _augmented),
+    ("tool", "max_augmentations"): (("implicit",), "control", None, _augmented),
+    ("tool", "implicit_impact"): (("implicit",), "model", "elastic", _always),  # the trapezoidal reflection
+    ("scheme", "fallback"): (("explicit", "implicit"), "model", "none", _always),
+    ("physics", "conduction"): (("explicit", "implicit"), "model", True, _always),
+    ("physics", "self_contact"): (("explicit", "implicit"), "model", False, _always),
+    ("explicit", "mass_scaling"): (("explicit",), "model", 1.0, _always),
+    ("explicit", "mass_scaling_kinetic_limit"): (
+        ("explicit",), "control", None, lambda sc: sc.get("explicit", {}).get("mass_scaling", 1.0) != 1.0),
+    ("implicit", "correction_tolerance"): (("implicit",), "control", None, _always),
+    ("implicit", "reuse_factorization"): (("implicit",), "control", None, _always),
+    ("implicit", "predictor"): (("implicit",), "control", None, _always),
+}
+
+
+class SceneTranslationError(ValueError):
+    """The scene cannot be handed to a revision without changing its model."""
+
+
+def schema_keys(source: str) -> dict[str, set[str]]:
+    """Section -> key names of the ``SCHEMA`` dict literal in a schema module's source text."""
+    import ast
+
+    for node in ast.walk(ast.parse(source)):
+        target = (node.targets[0] if isinstance(node, ast.Assign) else
+                  node.target if isinstance(node, ast.AnnAssign) else None)
+        if isinstance(target, ast.Name) and target.id == "SCHEMA" and isinstance(node.value, ast.Dict):
+            return {ast.literal_eval(sk): {ast.literal_eval(k) for k in sv.keys}
+                    for sk, sv in zip(node.value.keys, node.value.values)}
+    raise ValueError("no SCHEMA dict literal in the source")
+
+
+def revision_schema(rev: str, root: Path = ROOT) -> dict[str, set[str]]:
+    """The scene schema (section -> key names) of git revision ``rev``, read with ``git show``."""
+    for path in SCHEMA_FILES:
+        res = subprocess.run(["git", "-C", str(root), "show", f"{rev}:{path}"], capture_output=True, text=True)
+        if res.returncode == 0 and "SCHEMA" in res.stdout:
+            return schema_keys(res.stdout)
+    raise SceneTranslationError(f"revision {rev} has no scene schema in {', '.join(SCHEMA_FILES)}")
+
+
+def _toml_value(v) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, (int, float)):
+        return repr(v)
+    if isinstance(v, str):
+        return json.dumps(v)               # a TOML basic string: JSON's escapes are TOML's
+    if isinstance(v, list):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    raise TypeError(f"cannot write {v!r} as TOML")
+
+
+def scene_for_revision(text: str, schema: dict[str, set[str]], scheme: str) -> tuple[str, list[str]]:
+    """The scene ``text`` with only the keys of ``schema``; returns (TOML text, dropped keys with
+    why). Raises :class:`SceneTranslationError` naming each key the revision cannot honour (module
+    docstring, ``SCENE_KEYS_ADDED``)."""
+    scene = tomllib.loads(text)
+    out, dropped, problems = [], [], []
+    for section, keys in scene.items():
+        kept = []
+        for key, value in keys.items():
+            if key in schema.get(section, ()):
+                kept.append(f"{key} = {_toml_value(value)}")
+                continue
+            name = f"[{section}] {key}"
+            if (section, key) not in SCENE_KEYS_ADDED:
+                problems.append(f"{name}: unknown to the revision and no record of what it does without it")
+                continue
+            schemes, kind, built_in, acts = SCENE_KEYS_ADDED[(section, key)]
+            if scheme not in schemes or not acts(scene):
+                dropped.append(f"{name} = {_toml_value(value)} (does not act in this {scheme} scene)")
+            elif kind == "control":
+                dropped.append(f"{name} = {_toml_value(value)} (numerical control: the revision's own)")
+            elif built_in is not None and value == built_in:
+                dropped.append(f"{name} = {_toml_value(value)} (the revision's built-in behaviour)")
+            else:
+                problems.append(f"{name} = {_toml_value(value)}: the revision has no such key and behaves as "
+                                + ("no value of it" if built_in is None else _toml_value(built_in)))
+        if kept:
+            out += [f"[{section}]", *kept, ""]
+    if problems:
+        raise SceneTranslationError("the scene cannot be handed to this revision unchanged: " + "; ".join(problems))
+    return "\n".join(out), dropped
 
 
 class _Clock:
@@ -149,15 +266,16 @@ def _patch(clock, scheme):
     return found
 
 
-def measure(checkpoint: Path, scheme: str, steps: int) -> dict:
-    """Time ``steps`` steps of ``scheme`` from the checkpoint with the importable ``pfem_skfem``."""
+def measure(checkpoint: Path, scheme: str, steps: int, scene_path: Path | None = None) -> dict:
+    """Time ``steps`` steps of ``scheme`` from the checkpoint with the importable ``pfem_skfem``,
+    the scene ``scene_path`` (default: the checkpoint's ``scene.toml``)."""
     import numpy as np
     import pfem_skfem
     from pfem_skfem.cutting import CuttingRun, parse_scene
     from pfem_skfem.cutting.run import checkpoint as ckio
 
     ck = ckio.read_checkpoint(checkpoint)
-    scene = parse_scene((checkpoint.parent / "scene.toml").read_text())
+    scene = parse_scene(Path(scene_path or checkpoint.parent / "scene.toml").read_text())
     clock = _Clock()
     found = _patch(clock, scheme)
     with tempfile.TemporaryDirectory() as tmp:
@@ -191,7 +309,8 @@ def measure(checkpoint: Path, scheme: str, steps: int) -> dict:
 
 def _worker(args):
     ck = {"explicit": args.checkpoint, "implicit": args.checkpoint_implicit}
-    out = {s: measure(ck[s], s, n) for s, n in
+    scenes = {"explicit": args.scene_explicit, "implicit": args.scene_implicit}
+    out = {s: measure(ck[s], s, n, scenes[s]) for s, n in
            (("explicit", args.steps_explicit), ("implicit", args.steps_implicit)) if n > 0}
     print(json.dumps(out))
 
@@ -203,9 +322,11 @@ def _single_thread_env(pythonpath: Path) -> dict:
     return env
 
 
-def _run_worker(code_root: Path, args) -> dict:
+def _run_worker(code_root: Path, args, scenes: dict | None = None) -> dict:
     cmd = [sys.executable, str(Path(__file__).resolve()), "--worker", "--checkpoint", str(args.checkpoint),
            "--checkpoint-implicit", str(args.checkpoint_implicit), "--steps-explicit", str(args.steps_explicit), "--steps-implicit", str(args.steps_implicit)]
+    for scheme, path in (scenes or {}).items():
+        cmd += [f"--scene-{scheme}", str(path)]
     res = subprocess.run(cmd, env=_single_thread_env(code_root), capture_output=True, text=True)
     if res.returncode != 0:
         sys.stderr.write(res.stderr)
@@ -249,6 +370,27 @@ def _table(cur: dict, base: dict | None, out=sys.stdout):
           f"{cur['newton_iterations']}" + (f" (baseline {base['newton_iterations']})" if base else ""), file=out)
 
 
+def _baseline_scenes(rev: str, wt: Path, args) -> tuple[dict, list[str]]:
+    """Each scheme's checkpoint scene translated to ``rev``'s schema, written into the baseline
+    worktree ``wt``; returns ({scheme: path}, the dropped keys). Exits naming the keys ``rev``
+    cannot honour."""
+    schema = revision_schema(rev)
+    scenes, dropped = {}, []
+    for scheme, ck, n in (("explicit", args.checkpoint, args.steps_explicit),
+                          ("implicit", args.checkpoint_implicit, args.steps_implicit)):
+        if n <= 0:
+            continue
+        try:
+            text, gone = scene_for_revision((ck.parent / "scene.toml").read_text(), schema, scheme)
+        except SceneTranslationError as err:
+            raise SystemExit(f"--baseline {rev}, {scheme}: {err}") from None
+        path = wt / f"bench_scene_{scheme}.toml"
+        path.write_text(text)
+        scenes[scheme] = path
+        dropped += [f"{scheme}: {g}" for g in gone]
+    return scenes, dropped
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--json", action="store_true", help="print the JSON summary")
@@ -260,6 +402,8 @@ def main(argv=None):
     ap.add_argument("--checkpoint-implicit", type=Path, default=CHECKPOINT_IMPLICIT,
                     help="state the implicit scheme starts from")
     ap.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)
+    ap.add_argument("--scene-explicit", type=Path, default=None, help=argparse.SUPPRESS)
+    ap.add_argument("--scene-implicit", type=Path, default=None, help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.steps is not None:
         args.steps_explicit = args.steps_implicit = args.steps
@@ -282,7 +426,11 @@ def main(argv=None):
             shutil.rmtree(wt, ignore_errors=True)
             subprocess.run(["git", "-C", str(ROOT), "worktree", "add", "--detach", str(wt), rev],
                            check=True, capture_output=True)
-        base = _summary(_run_worker(wt, args))
+        scenes, dropped = _baseline_scenes(rev, wt, args)
+        for line in dropped:
+            print(f"baseline {rev}: dropped {line}", file=sys.stderr)
+        base = _summary(_run_worker(wt, args, scenes))
+        base["scene_keys_dropped"] = dropped
     # with --json, stdout is the JSON object alone; the table goes to stderr
     _table(cur, base, sys.stderr if args.json else sys.stdout)
     if args.json:
