@@ -77,7 +77,9 @@ PHASES = {
                      "pfem_skfem.fem.assembly:FixedPattern.matrix",
                      "pfem_skfem.fem.assembly:FixedPattern.add_matrix"],
         "linear solve": ["pfem_skfem.fem.assembly:solve",
-                         "pfem_skfem.integrators.implicit:ImplicitIntegrator._solve"],
+                         "pfem_skfem.integrators.implicit:ImplicitIntegrator._solve",
+                         "pfem_skfem.fem.direct_solver:PatternSolver.solve_again"],
+        "Krylov solve": ["pfem_skfem.fem.direct_solver:PatternSolver.krylov"],
         "contact": ["pfem_skfem.contact.tool_contact:ToolContact.penalty"],
         "heat": ["pfem_skfem.integrators.thermal:ImplicitHeat.solve"],
         "residual": ["pfem_skfem.integrators.implicit:ImplicitIntegrator._evaluate"],
@@ -266,9 +268,11 @@ def _patch(clock, scheme):
     return found
 
 
-def measure(checkpoint: Path, scheme: str, steps: int, scene_path: Path | None = None) -> dict:
+def measure(checkpoint: Path, scheme: str, steps: int, scene_path: Path | None = None,
+            newton: dict | None = None) -> dict:
     """Time ``steps`` steps of ``scheme`` from the checkpoint with the importable ``pfem_skfem``,
-    the scene ``scene_path`` (default: the checkpoint's ``scene.toml``)."""
+    the scene ``scene_path`` (default: the checkpoint's ``scene.toml``); ``newton`` edits the
+    implicit integrator's :class:`NewtonOptions` (fields without a scene key, e.g. ``krylov``)."""
     import numpy as np
     import pfem_skfem
     from pfem_skfem.cutting import CuttingRun, parse_scene
@@ -279,8 +283,15 @@ def measure(checkpoint: Path, scheme: str, steps: int, scene_path: Path | None =
     clock = _Clock()
     found = _patch(clock, scheme)
     with tempfile.TemporaryDirectory() as tmp:
-        run = CuttingRun(scene, tmp, scheme=scheme, progress=False, _resume=ck)
+        # the run folder as the checkpoint left it (force log, frames): a revision that checks
+        # what a resumed folder has lost since its checkpoint (folder.lost_outputs) finds it all
+        folder = Path(tmp) / "run"
+        shutil.copytree(checkpoint.parent, folder, ignore=shutil.ignore_patterns("checkpoint.npz", ".pfem_skfem_lock"))
+        run = CuttingRun(scene, folder, scheme=scheme, progress=False, _resume=ck)
         run.travel_total = float("inf")                  # the checkpoint may be at the scene's end
+        if newton:
+            from dataclasses import replace
+            run.integrator.options = replace(run.integrator.options, **newton)
         # warm-up: numba compilation or cache loading, first factorizations
         for _ in range(10 if scheme == "explicit" else 1):
             run._advance()
@@ -288,6 +299,8 @@ def measure(checkpoint: Path, scheme: str, steps: int, scene_path: Path | None =
             d.clear()
         it0 = run.c.newton_iterations
         steps0 = run.c.step
+        # the integrator's own counters where it has them (no remesh while timed: one integrator)
+        counts0 = {k: getattr(run.integrator, k, None) for k in ("factorizations", "krylov_iterations")}
         c0, w0 = time.process_time(), time.perf_counter()
         for _ in range(steps):
             run._advance()
@@ -295,6 +308,8 @@ def measure(checkpoint: Path, scheme: str, steps: int, scene_path: Path | None =
         n = run.c.step - steps0                          # sub-steps of cut implicit steps included
         from pfem_skfem.contact import tool_forces
         Fc, Ff = tool_forces(run.state.contact_force)
+        counts = {k: None if v is None else (getattr(run.integrator, k) - v) / max(run.c.step - steps0, 1)
+                  for k, v in counts0.items()}
     phases = {k: {"cpu_ms": 1e3 * clock.cpu[k] / n, "wall_ms": 1e3 * clock.wall[k] / n}
               for k in PHASES[scheme] if k in clock.cpu}
     phases["other"] = {"cpu_ms": 1e3 * cpu / n - sum(v["cpu_ms"] for v in phases.values()),
@@ -302,6 +317,8 @@ def measure(checkpoint: Path, scheme: str, steps: int, scene_path: Path | None =
     return {"scheme": scheme, "steps": n, "cpu_ms_per_step": 1e3 * cpu / n,
             "wall_ms_per_step": 1e3 * wall / n,
             "newton_iterations": (run.c.newton_iterations - it0) / n if scheme == "implicit" else None,
+            "factorizations_per_step": counts["factorizations"],
+            "krylov_iterations_per_step": counts["krylov_iterations"],
             "particles": int(run.state.x.shape[0]), "triangles": int(run.triangles.shape[0]),
             "Fc_N_per_mm": float(Fc), "Ff_N_per_mm": float(Ff), "phases": phases, "timed": found,
             "package": str(Path(pfem_skfem.__file__).parent)}
@@ -340,6 +357,8 @@ def _summary(m: dict) -> dict:
         "explicit_ms_per_step": ex and {"cpu": ex["cpu_ms_per_step"], "wall": ex["wall_ms_per_step"]},
         "implicit_ms_per_step": im and {"cpu": im["cpu_ms_per_step"], "wall": im["wall_ms_per_step"]},
         "newton_iterations": im and im["newton_iterations"],
+        "factorizations_per_step": im and im.get("factorizations_per_step"),
+        "krylov_iterations_per_step": im and im.get("krylov_iterations_per_step"),
         "particles": (ex or im)["particles"],
         "triangles": (ex or im)["triangles"],
         "phases": {s: v["phases"] for s, v in m.items()},
@@ -367,7 +386,9 @@ def _table(cur: dict, base: dict | None, out=sys.stdout):
                      f"{base[key]['cpu'] / cur[key]['cpu']:6.2f}")
         print(line, file=out)
     print(f"\nparticles {cur['particles']}, triangles {cur['triangles']}, Newton iterations per step "
-          f"{cur['newton_iterations']}" + (f" (baseline {base['newton_iterations']})" if base else ""), file=out)
+          f"{cur['newton_iterations']}" + (f" (baseline {base['newton_iterations']})" if base else "")
+          + f", factorizations per step {cur.get('factorizations_per_step')}"
+          + (f" (baseline {base.get('factorizations_per_step')})" if base else ""), file=out)
 
 
 def _baseline_scenes(rev: str, wt: Path, args) -> tuple[dict, list[str]]:

@@ -146,3 +146,32 @@ def test_predictor_increment_is_carried_over_a_remesh(tmp_path):
     assert np.abs(du).max() > 0.0
     with pytest.raises(ValueError, match="du must be"):
         run.integrator.seed_increment(run.state, CarriedIncrement(h, du[:-1], dp))
+
+
+def test_gmres_on_the_last_factorization_reaches_the_same_states_with_fewer_factorizations():
+    """Issue 27 item 2: GMRES preconditioned by the last factorization (NewtonOptions.krylov)
+    solves each Newton system to the correction tolerance, so the iteration is Newton's and the
+    states agree with full Newton's to the tolerance, while factorizations are saved; the trace
+    of each integrator counts what it did."""
+    points, tri, prob = _compression()
+    s0 = State.initial(points, tri.shape[0], 293.0)
+    runs = {}
+    for name, kw in (("full", {}), ("krylov", {"krylov": True})):
+        opts = implicit.NewtonOptions(tol=1e-6, reuse_factorization=False, **kw)
+        integ = implicit.ImplicitIntegrator(prob, s0, options=opts, step_size=2e-6)
+        integ.trace = []
+        states = list(integ.evolve(s0, 2e-6, 12))
+        runs[name] = (states, integ)
+    (full, a), (kry, b) = runs["full"], runs["krylov"]
+    assert full[-1].material.eps_p.max() > 1e-3
+    assert a.krylov_iterations == 0 and b.krylov_iterations > 0
+    assert b.factorizations < a.factorizations
+    for states, integ in runs.values():
+        # one record per Newton attempt; together they are the integrator's own counts
+        assert sum(r["iterations"] for r in integ.trace) == sum(s.newton_iterations for s in states)
+        assert sum(r["factorizations"] for r in integ.trace) == integ.factorizations
+        assert [r["mesh_step"] for r in integ.trace] == list(range(len(states)))
+        assert all(r["converged"] for r in integ.trace)
+    scale = np.abs(full[-1].u).max()
+    assert np.max(np.abs(kry[-1].u - full[-1].u)) <= 1e-5 * scale
+    assert np.max(np.abs(kry[-1].p - full[-1].p)) <= 1e-4 * np.abs(full[-1].p).max()

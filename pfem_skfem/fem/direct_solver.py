@@ -154,6 +154,30 @@ class PatternSolver:
         None if that call left none (a fallback to ``"spsolve"``, or no call yet)."""
         return None if self._again is None else self._again(np.ascontiguousarray(b, dtype=float))
 
+    def krylov(self, A, b: np.ndarray, rtol: float, maxiter: int) -> tuple[np.ndarray | None, int]:
+        """GMRES on ``A x = b`` preconditioned by the factorization of the last :meth:`solve` (of
+        an earlier, nearby matrix): (x, iterations), x None if there is no factorization or GMRES
+        did not reach ‖b − A x‖ ≤ ``rtol`` ‖b‖ within ``maxiter`` iterations (one cycle, no
+        restart). Each iteration costs a product with ``A`` and a solve with the old factors,
+        no factorization.
+        """
+        if self._again is None:
+            return None, 0
+        n = A.shape[0]
+        M = spla.LinearOperator((n, n), matvec=self._again, dtype=float)
+        count = [0]
+
+        def inner(_):
+            count[0] += 1
+        b = np.ascontiguousarray(b, dtype=float)
+        x, info = spla.gmres(A, b, rtol=rtol, atol=0.0, restart=maxiter, maxiter=1, M=M,
+                             callback=inner, callback_type="pr_norm")
+        # scipy's test is on the true residual already; checked again, as the direct solves are
+        if info != 0 or not np.all(np.isfinite(x)) or not (
+                np.linalg.norm(A @ x - b) <= rtol * np.linalg.norm(b)):
+            return None, count[0]
+        return x, count[0]
+
     def _same_structure(self, A) -> bool:
         p = self.pattern
         return (A.shape == (p.n, p.n) and A.nnz == p.nnz

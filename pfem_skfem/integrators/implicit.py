@@ -170,6 +170,13 @@ class ImplicitIntegrator(TimeIntegrator):
         # contact: multipliers λ (n,) of the augmented Lagrangian during a step (None: plain penalty)
         self._lam = None
         self._full_newton = False      # set while a step is retried without reused factorizations
+        self._mesh_steps = 0           # steps accepted on this mesh (0: the first after a remesh)
+        self.evaluations = 0           # residual evaluations so far (line-search trials included)
+        self.factorizations = 0        # Newton matrices factorized so far
+        self.krylov_iterations = 0     # GMRES iterations so far (NewtonOptions.krylov)
+        #: per-step Newton records (:meth:`_try_step`), appended only when a list is set here;
+        #: None (default) records nothing and costs nothing
+        self.trace: list | None = None
         self.heat = (ImplicitHeat(problem, state, self.dV0, tol=thermal_tol, assembly=assembly, solver=solver)
                      if problem.thermal else None)
 
@@ -205,6 +212,7 @@ class ImplicitIntegrator(TimeIntegrator):
 
     # ------------------------------------------------------------------ residual and tangent
     def _evaluate(self, s: State, x: np.ndarray, p: np.ndarray, h: float, t_new: float, F_n_inv) -> _Evaluation:
+        self.evaluations += 1
         prob = self.problem
         t = self.t
         F = kinematics.relative_deformation_gradient(self.grads_X, x, t)
@@ -306,27 +314,63 @@ class ImplicitIntegrator(TimeIntegrator):
         # λ starts from the start state's contact force (warm start); the start is evaluated with it
         augmented = self.contact is not None and getattr(self.contact, "augmented", False)
         self._lam = self.contact.initial_multiplier(s) if augmented else None
+        counts = (self.evaluations, self.factorizations)
         s, x, p, ev = self._start(s, h, t_new, F_n_inv)
         history, augmentations, budget, it = [], 0, opt.max_iterations, 0
+        rec = None if self.trace is None else self._record_start(s, h, ev, history, counts)
         reuse = False          # modified Newton: solve with the last factorization (NewtonOptions)
-        while it < budget:
-            it += 1
-            x, p, ev, reuse = self._iterate(s, x, p, ev, h, t_new, F_n_inv, reuse, history, it)
-            if not self._converged(s, x, p, ev, history):
-                continue
-            if not augmented:
-                return self._finish(s, x, p, ev, h, t_new, it)
-            # contact: Uzawa update; a new Newton solve (fresh iteration budget) from this x
-            done, self._lam = self.contact.augment(x, h, t_new, self.mass_node, s, self._lam)
-            if done:
-                return self._finish(s, x, p, ev, h, t_new, it)
-            augmentations += 1
-            if augmentations > self.contact.max_augmentations:
-                raise NotConverged(f"contact not within tolerance after {augmentations - 1} "
-                                   "Uzawa updates", history)
-            budget = it + opt.max_iterations
-            ev = self._evaluate(s, x, p, h, t_new, F_n_inv)
-        raise NotConverged(f"no convergence in {opt.max_iterations} iterations", history)
+        try:
+            while it < budget:
+                it += 1
+                x, p, ev, reuse = self._iterate(s, x, p, ev, h, t_new, F_n_inv, reuse, history, it)
+                if rec is not None:
+                    rec["active"].append(_active_nodes(ev))
+                    rec["increment"].append((float(np.linalg.norm(x - s.x)), float(np.linalg.norm(p))))
+                if not self._converged(s, x, p, ev, history):
+                    continue
+                if not augmented:
+                    return self._finish(s, x, p, ev, h, t_new, it)
+                # contact: Uzawa update; a new Newton solve (fresh iteration budget) from this x
+                done, self._lam = self.contact.augment(x, h, t_new, self.mass_node, s, self._lam)
+                if rec is not None:
+                    rec["uzawa"].append((it, float(getattr(self.contact, "last_violation", np.nan))))
+                if done:
+                    return self._finish(s, x, p, ev, h, t_new, it)
+                augmentations += 1
+                if augmentations > self.contact.max_augmentations:
+                    raise NotConverged(f"contact not within tolerance after {augmentations - 1} "
+                                       "Uzawa updates", history)
+                budget = it + opt.max_iterations
+                ev = self._evaluate(s, x, p, h, t_new, F_n_inv)
+                if rec is not None:
+                    rec["restart_norms"].append({k: float(v) for k, v in ev.norms.items()})
+            raise NotConverged(f"no convergence in {opt.max_iterations} iterations", history)
+        except NotConverged:
+            if rec is not None:
+                rec["converged"] = False
+            raise
+        finally:
+            if rec is not None:
+                rec["iterations"] = len(history)
+                rec["evaluations"] = self.evaluations - rec["evaluations"]
+                rec["factorizations"] = self.factorizations - rec["factorizations"]
+
+    def _record_start(self, s: State, h: float, ev: _Evaluation, history: list, counts: tuple) -> dict:
+        """A new per-step record in :attr:`trace` (appended now, so a failed attempt stays): the
+        step, its size h (s), whether it is the first on this mesh, the start's residual norms,
+        and lists the Newton loop fills — ``history`` (one dict per iteration: γ, reused,
+        norms, corrections), ``active`` (contact nodes after each iteration), ``increment``
+        ((‖ū‖ mm, ‖p‖ MPa) after each iteration: the scales of the correction test), ``uzawa``
+        ((iteration, violation mm) at each Uzawa check), ``restart_norms`` (norms after each
+        Uzawa update)."""
+        rec = {"step": s.step + 1, "h": h, "mesh_step": self._mesh_steps,
+               "full_newton": self._full_newton, "start_norms": {k: float(v) for k, v in ev.norms.items()},
+               "start_active": _active_nodes(ev), "history": history, "active": [], "increment": [], "uzawa": [],
+               "restart_norms": [], "converged": True,
+               # counters at the start (the loop's exit turns them into this step's counts)
+               "evaluations": counts[0], "factorizations": counts[1]}
+        self.trace.append(rec)
+        return rec
 
     def _start(self, s: State, h: float, t_new: float, F_n_inv):
         """The start of Newton: (start state with its supports' velocity, x, p, evaluation there).
@@ -366,19 +410,26 @@ class ImplicitIntegrator(TimeIntegrator):
         new Newton matrix), its line search, and whether the next iteration may reuse the
         factorization. Returns (x, p, evaluation, reuse)."""
         rhs = -ev.R[self.order]
-        gamma = None
-        if reuse:
+        gamma, A, k = None, None, 0
+        krylov = self.options.krylov and not self._full_newton
+        if krylov:
+            # Newton's matrix, solved by GMRES on the old factors (NewtonOptions.krylov)
+            A = self._tangent(ev, h)
+            d, k = self._linear.krylov(A, rhs, self.options.correction_tolerance, self.options.krylov_maxiter)
+            self.krylov_iterations += k
+            reuse = d is not None
+        elif reuse:
             d = self._linear.solve_again(rhs)
-            if d is not None and np.all(np.isfinite(d)):
-                delta = self._full_vector(d)
-                try:
-                    gamma, ev_new = self._line_search(s, x, p, delta, ev, h, t_new, F_n_inv)
-                except NotConverged:
-                    gamma = None     # the old factors' direction is of no use here: Newton
+        if reuse and d is not None and np.all(np.isfinite(d)):
+            delta = self._full_vector(d)
+            try:
+                gamma, ev_new = self._line_search(s, x, p, delta, ev, h, t_new, F_n_inv)
+            except NotConverged:
+                gamma = None     # the old factors' direction is of no use here: Newton
         reused = gamma is not None
         if not reused:
             try:
-                d = self._solve(self._tangent(ev, h), rhs)
+                d = self._solve(self._tangent(ev, h) if A is None else A, rhs)
             except RuntimeError as err:  # singular matrix
                 raise NotConverged(f"linear solve failed: {err}", history)
             if not np.all(np.isfinite(d)):
@@ -388,13 +439,13 @@ class ImplicitIntegrator(TimeIntegrator):
                 gamma, ev_new = self._line_search(s, x, p, delta, ev, h, t_new, F_n_inv)
             except NotConverged as err:  # keep the residual history for the error message
                 raise NotConverged(f"iteration {it}: {err.reason}", history) from None
-        if self.options.reuse_factorization and not self._full_newton:
+        if self.options.reuse_factorization and not self._full_newton and not krylov:
             # reuse after a quadratic-looking iteration, keep it while it converges fast
             reuse = residual_ratio(ev.norms, ev_new.norms) <= (0.25 if reused else 0.1)
         x = x + gamma * delta[: self.nu].reshape(-1, 2)
         if self.np_:
             p = p + gamma * delta[self.nu:]
-        history.append({"iteration": it, "gamma": gamma, "reused": reused,
+        history.append({"iteration": it, "gamma": gamma, "reused": reused, "krylov": k,
                         "corr_u": gamma * float(np.linalg.norm(delta[: self.nu])),
                         "corr_p": gamma * float(np.linalg.norm(delta[self.nu:])) if self.np_ else 0.0,
                         **{k: float(v) for k, v in ev_new.norms.items()}})
@@ -424,7 +475,7 @@ class ImplicitIntegrator(TimeIntegrator):
         try:
             return self._try_step(s, h)
         except NotConverged as err:
-            if not self.options.reuse_factorization:
+            if not (self.options.reuse_factorization or self.options.krylov):
                 raise
             spent = len(err.history)
         self._full_newton = True
@@ -442,6 +493,7 @@ class ImplicitIntegrator(TimeIntegrator):
         return delta
 
     def _solve(self, A, rhs):
+        self.factorizations += 1
         return self._linear.solve(A, rhs)
 
     def _line_search(self, s, x, p, delta, ev0, h, t_new, F_n_inv):
@@ -457,6 +509,7 @@ class ImplicitIntegrator(TimeIntegrator):
     def _finish(self, s: State, x, p, ev: _Evaluation, h, t_new, iterations) -> State:
         prob = self.problem
         du = x - s.x
+        self._mesh_steps += 1
         v_new = -s.v + 2.0 / h * du                               # Eq. 62b
         self._last = (t_new, s.step + 1, CarriedIncrement(h, du, p - s.p))  # the next predictor
         a_new = ev.a_new.reshape(-1, 2)                           # Eq. 62c
@@ -531,6 +584,11 @@ class ImplicitIntegrator(TimeIntegrator):
             for hc, reason, hist in failures)
         raise NumericalFailure(f"Newton failed after {self.options.max_cuts} step cuts: {lines}",
                                kind="newton", step=s.step + 1, time=s.t + h, last_good=s)
+
+
+def _active_nodes(ev: _Evaluation) -> np.ndarray:
+    """The nodes that carry a contact force in an evaluation (indices, for the Newton trace)."""
+    return np.flatnonzero(np.any(ev.contact_force.reshape(-1, 2) != 0.0, axis=1))
 
 
 def evolve(problem: Problem, state: State, dt: float, nsteps: int, *,

@@ -53,6 +53,17 @@ class NewtonOptions:
         the same iterate, and a step that fails with reused factorizations is retried in full
         Newton before it is cut. The convergence tests are unchanged, so is the converged state
         (to them).
+    krylov
+        Solve each Newton system by GMRES preconditioned by the last factorization of this mesh
+        (kept from one step to the next), to ‖b − A Δ‖ ≤ ``correction_tolerance`` ‖b‖ (a
+        correction as accurate as the correction test asks of the iteration), and factorize the
+        new Newton matrix only when GMRES does not get there in ``krylov_maxiter`` iterations or
+        its direction fails the line search. The Newton matrix is assembled at every iteration
+        (the iteration stays Newton's, to that accuracy); it replaces ``reuse_factorization``'s
+        frozen directions. Off by default.
+    krylov_maxiter
+        GMRES iterations before the matrix is factorized instead (one iteration costs a product
+        with the matrix and a solve with the old factors).
     """
 
     tol: float = 1e-4
@@ -62,6 +73,8 @@ class NewtonOptions:
     line_search: bool = True
     predictor: str = "zero"
     reuse_factorization: bool = True
+    krylov: bool = False
+    krylov_maxiter: int = 10
 
     @property
     def correction_tolerance(self) -> float:
@@ -78,6 +91,8 @@ class NewtonOptions:
             raise ValueError(f"NewtonOptions.max_iterations must be >= 1, got {self.max_iterations}")
         if self.predictor not in ("previous", "zero"):
             raise ValueError(f"NewtonOptions.predictor must be 'previous' or 'zero', got {self.predictor!r}")
+        if self.krylov_maxiter < 1:
+            raise ValueError(f"NewtonOptions.krylov_maxiter must be >= 1, got {self.krylov_maxiter}")
         if self.max_cuts < 0:
             raise ValueError(f"NewtonOptions.max_cuts must be >= 0, got {self.max_cuts}")
 
