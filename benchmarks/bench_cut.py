@@ -119,6 +119,7 @@ SCENE_KEYS_ADDED = {
     ("implicit", "correction_tolerance"): (("implicit",), "control", None, _always),
     ("implicit", "reuse_factorization"): (("implicit",), "control", None, _always),
     ("implicit", "predictor"): (("implicit",), "control", None, _always),
+    ("implicit", "krylov"): (("implicit",), "control", None, _always),
 }
 
 

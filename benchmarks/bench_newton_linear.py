@@ -6,7 +6,8 @@ state, one after the other in one process (single thread): CPU and wall ms per s
 iterations, factorizations and GMRES iterations per step, the phases of ``bench_cut.PHASES``, the
 tool forces after the last step, and each variant's CPU time as a ratio to the first's.
 
-    python benchmarks/bench_newton_linear.py --steps 20
+    python benchmarks/bench_newton_linear.py --steps 20                 # PARDISO where installed
+    python benchmarks/bench_newton_linear.py --steps 20 --solver splu   # SuperLU, the README install
 """
 
 from __future__ import annotations
@@ -22,9 +23,9 @@ sys.path.insert(0, str(HERE))
 
 #: name -> NewtonOptions edits
 VARIANTS = {
-    "modified Newton (scene default)": {},
-    "full Newton": {"reuse_factorization": False},
-    "GMRES on the last factorization": {"reuse_factorization": False, "krylov": True},
+    "modified Newton": {"reuse_factorization": True, "krylov": False},
+    "full Newton": {"reuse_factorization": False, "krylov": False},
+    "GMRES on the last factorization": {"krylov": True},
 }
 
 
@@ -32,7 +33,12 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--steps", type=int, default=20)
     ap.add_argument("--json", action="store_true", help="print the JSON of every variant")
+    ap.add_argument("--solver", choices=("auto", "splu"), default="auto",
+                    help="splu: SuperLU even where PARDISO is installed (as without the [fast] extra)")
     a = ap.parse_args(argv)
+    if a.solver == "splu":
+        from pfem_skfem.fem import direct_solver
+        direct_solver._PARDISO = False      # pardiso_available() is then False: "auto" is SuperLU
     for k in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS"):
         os.environ.setdefault(k, "1")
     from bench_cut import CHECKPOINT_IMPLICIT, measure

@@ -89,6 +89,7 @@ steps_per_mm = 2500               # time steps per mm of tool travel (paper Tabl
 tolerance = 1e-4                  # residual tolerance of Eqs. 63-64 (and heat, 67-68), in (0, 0.01]
 correction_tolerance = 1e-3       # correction test |du| <= TOL |u| of Eqs. 63-64, in (0, 0.01]; 1e-4..1e-2 give the same forces (validation/results/newton_tolerance.md)
 reuse_factorization = true        # modified Newton where Newton converges fast (same tests, fewer factorizations); false = full Newton
+krylov = true                     # Newton systems by GMRES on the last factorization, factorized when GMRES needs > 10 iterations (validation/results/newton_iterations.md); false = direct solves
 predictor = "previous"            # Newton start: the last increment of the mesh scaled to the step; "zero" = the paper's
 max_iterations = 15               # Newton iterations before the step is cut in half
 max_cuts = 6                      # step halvings before the run stops with an error

@@ -153,7 +153,8 @@ def build_mesh_objects(scene: Scene, material: JohnsonCook, state: State, triang
         return MeshObjects(problem, boundary, integrator, est)
     imp = scene.implicit
     opts = NewtonOptions(tol=imp.tolerance, correction_tol=imp.correction_tolerance,
-                         reuse_factorization=imp.reuse_factorization, predictor=imp.predictor,
+                         reuse_factorization=imp.reuse_factorization, krylov=imp.krylov,
+                         predictor=imp.predictor,
                          max_iterations=imp.max_iterations, max_cuts=imp.max_cuts)
     integrator = ImplicitIntegrator(problem, state, contact=timed, options=opts, thermal_tol=imp.tolerance,
                                     assembly=assembly, step_size=d.implicit_dt)

@@ -242,6 +242,15 @@ SCHEMA: dict[str, dict[str, Key]] = {
                                    doc="modified Newton where Newton converges fast: solve with the "
                                        "last factorization (1.22x per step on the paper's "
                                        "mesh, benchmarks/bench_cut.py); false = full Newton"),
+        # issue 27 (validation/results/newton_iterations.md): frozen factors make the iteration
+        # linear, so modified Newton took 4.95 iterations and 3.35 factorizations per step where
+        # full Newton takes 3.20 and 3.20 (paper's mesh, bench_newton_linear.py); GMRES on the last
+        # factorization keeps Newton's 3.20 iterations at 0.45 factorizations per step: 275.7 ->
+        # 145.9 ms CPU per step with SuperLU, 152.1 -> 126.9 with PARDISO, the same forces
+        "krylov": Key(bool, True,
+                      doc="solve each Newton system by GMRES preconditioned by the last "
+                          "factorization, factorizing only when GMRES needs more than 10 iterations "
+                          "(NewtonOptions.krylov); false = direct solves (reuse_factorization)"),
         # the paper's mesh from the implicit bench checkpoint, 30 steps with 6 remeshes:
         # "zero" 6.4 Newton iterations per step, "previous" 5.3 with the increment carried over
         # each remesh (345 -> 217 ms CPU per step, the forces of the last step equal to 2e-6). The
