@@ -284,10 +284,16 @@ def measure(checkpoint: Path, scheme: str, steps: int, scene_path: Path | None =
     clock = _Clock()
     found = _patch(clock, scheme)
     with tempfile.TemporaryDirectory() as tmp:
-        # the run folder as the checkpoint left it (force log, frames): a revision that checks
-        # what a resumed folder has lost since its checkpoint (folder.lost_outputs) finds it all
+        # a revision that checks what a resumed folder has lost since its checkpoint
+        # (folder.lost_outputs) gets the run folder as the checkpoint left it (force log, frames);
+        # an older one an empty folder (it would read a force log of today's format as its own)
         folder = Path(tmp) / "run"
-        shutil.copytree(checkpoint.parent, folder, ignore=shutil.ignore_patterns("checkpoint.npz", ".pfem_skfem_lock"))
+        try:
+            from pfem_skfem.cutting.run.folder import lost_outputs  # noqa: F401
+            shutil.copytree(checkpoint.parent, folder,
+                            ignore=shutil.ignore_patterns("checkpoint.npz", ".pfem_skfem_lock"))
+        except ImportError:
+            folder.mkdir()
         run = CuttingRun(scene, folder, scheme=scheme, progress=False, _resume=ck)
         run.travel_total = float("inf")                  # the checkpoint may be at the scene's end
         if newton:
