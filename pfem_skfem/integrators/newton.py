@@ -60,10 +60,16 @@ class NewtonOptions:
         new Newton matrix only when GMRES does not get there in ``krylov_maxiter`` iterations or
         its direction fails the line search. The Newton matrix is assembled at every iteration
         (the iteration stays Newton's, to that accuracy); it replaces ``reuse_factorization``'s
-        frozen directions. Off by default.
+        frozen directions. Off by default (a cutting scene turns it on: ``[implicit] krylov``).
+        Measured on the paper's mesh (5.3k particles, ``benchmarks/bench_newton_linear.py``, 20
+        steps): 3.20 Newton iterations and 0.45 factorizations per step against full Newton's 3.20
+        and 3.20 and modified Newton's 4.95 and 3.35, the same forces;
+        ``validation/results/newton_iterations.md`` for the reduced cut.
     krylov_maxiter
-        GMRES iterations before the matrix is factorized instead (one iteration costs a product
-        with the matrix and a solve with the old factors).
+        GMRES iterations before the matrix is factorized instead. One iteration (a product with
+        the matrix and a solve with the old factors) cost 4.4 ms with SuperLU and 4.0 ms with
+        PARDISO on the paper's mesh, a factorization 66 and 29 ms: 10 iterations stay below a
+        SuperLU factorization and near a PARDISO one (the cut needs 5–6 per Newton system).
     """
 
     tol: float = 1e-4
