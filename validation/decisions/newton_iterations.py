@@ -324,8 +324,8 @@ def write(res: dict, folder: Path = RESULTS) -> None:
         "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in res["rows"]:
-        lines.append(f"| {r['variant']} | {r['what']} | {r['Fc']:.3f} | {r['Ff']:.3f} | {r['dFc_pct']:+.3f} | "
-                     f"{r['dFf_pct']:+.3f} | {r['newton_per_step']:.2f} | {r['factorizations_per_step']:.2f} | "
+        lines.append(f"| {r['variant']} | {r['what']} | {r['Fc']:.3f} | {r['Ff']:.3f} | {r['dFc_pct']:+.4f} | "
+                     f"{r['dFf_pct']:+.4f} | {r['newton_per_step']:.2f} | {r['factorizations_per_step']:.2f} | "
                      f"{r['evaluations_per_step']:.2f} | {r['cpu_s']:.1f} | {r['wall_s']:.1f} |")
     tc = res["tangent_check"]
     lines += [
@@ -376,10 +376,13 @@ def write(res: dict, folder: Path = RESULTS) -> None:
             f"({f['after_uzawa']:.2f} per step). Nearly all are on the first step after a remesh: "
             "the particles the remeshing adds on the tool surface (conforming) inherit the contact "
             "force of their neighbours, so λ starts too high there and the node is pushed off the "
-            "tool by more than the tolerance. Zeroing that inherited force (measured by hand, not "
-            "kept) made it worse: 5.00 instead of 4.55 iterations on those steps and F_f −2.3 %; "
-            "what is left is a transfer that splits the force between the added particle and its "
-            "neighbours, conserving it.",
+            "tool by more than the tolerance. Two transfers of that force were measured by hand "
+            "(GMRES, not kept): zeroing it, 5.00 instead of 4.55 iterations on those steps and "
+            "F_f −2.3 %; splitting it between the added particle and its parents, the sum kept, "
+            "0.02 Uzawa updates per step, 4.23 iterations on those steps, 3.66 per step, but F_f "
+            "−2.8 % (55.45 N/mm) — outside the 1.5 % bound: the steady feed force depends on where "
+            "the multipliers start by more than the Newton tolerances, so the contact's "
+            "penetration tolerance, not Newton, bounds its accuracy there.",
             f"* **Steps right after a remesh** take {f['fresh_mesh_iterations']:.2f} iterations against "
             f"{f['other_iterations']:.2f} (full Newton): the Uzawa updates above, and a start on a "
             "state transferred to a new mesh. The contact set changes in "
