@@ -240,10 +240,11 @@ def test_forms_assembly_gives_the_kernels_cut(tmp_path, scheme):
     round-off — positions, velocities, stresses, temperatures and contact forces."""
     runs = {}
     for assembly in ("kernels", "forms"):
-        # full Newton: where the modified-Newton switch falls depends on residual ratios, which
-        # the two assemblies give equal only to round-off (the same converged tests, not iterates)
+        # full Newton with direct solves: where the modified-Newton switch falls depends on
+        # residual ratios, and GMRES stops at a relative residual of the correction tolerance, both
+        # equal between the assemblies only to round-off (the same converged tests, not iterates)
         scene = _coarse_cut(0.005, scheme, scheme={"assembly": assembly},
-                            implicit={"reuse_factorization": False})
+                            implicit={"reuse_factorization": False, "krylov": False})
         run = CuttingRun(scene, tmp_path / assembly, progress=False)
         run.run()
         runs[assembly] = run
