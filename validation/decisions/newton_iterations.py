@@ -395,7 +395,12 @@ def write(res: dict, folder: Path = RESULTS) -> None:
             "has passed: neither is where the iterations go.",
             "* **A start at constant acceleration** (ū = h v_n + h²/2 a_n, the trapezoidal rule's own "
             "prediction; measured by hand, not kept) took 8.14 iterations per step with step cuts "
-            "(232 s CPU): the accelerations of the cut are too noisy to extrapolate.",
+            "(232 s CPU), and one at constant velocity (ū = h v_n, with GMRES) 9.00 (8.96 "
+            "factorizations per step): the trapezoidal rule's v_n alternates from step to step "
+            "(v_(n+1) = 2ū/h − v_n), and the previous increment, h (v_(n−1) + v_n)/2, is its mean. "
+            "The residual at the start is the whole body's ringing: the increment of the bulk "
+            "below the cut layer changes by 72 % of itself from one step to the next (measured by "
+            "hand at the state of `tangent_check`).",
         ]
     if "GMRES" in b and f:
         g = b["GMRES"]
