@@ -26,6 +26,8 @@ VARIANTS = {
     "modified Newton": {"reuse_factorization": True, "krylov": False},
     "full Newton": {"reuse_factorization": False, "krylov": False},
     "GMRES on the last factorization": {"krylov": True},
+    "GMRES, refactorized after > 5": {"krylov": True, "krylov_refresh": 5},
+    "GMRES, refactorized after > 7": {"krylov": True, "krylov_refresh": 7},
 }
 
 

@@ -174,6 +174,7 @@ class ImplicitIntegrator(TimeIntegrator):
         self.evaluations = 0           # residual evaluations so far (line-search trials included)
         self.factorizations = 0        # Newton matrices factorized so far
         self.krylov_iterations = 0     # GMRES iterations so far (NewtonOptions.krylov)
+        self._refresh = False          # factorize at the next iteration (NewtonOptions.krylov_refresh)
         #: per-step Newton records (:meth:`_try_step`), appended only when a list is set here;
         #: None (default) records nothing and costs nothing
         self.trace: list | None = None
@@ -415,8 +416,12 @@ class ImplicitIntegrator(TimeIntegrator):
         if krylov:
             # Newton's matrix, solved by GMRES on the old factors (NewtonOptions.krylov)
             A = self._tangent(ev, h)
-            d, k = self._linear.krylov(A, rhs, self.options.correction_tolerance, self.options.krylov_maxiter)
+            d, k = None, 0
+            if not self._refresh:
+                d, k = self._linear.krylov(A, rhs, self.options.correction_tolerance, self.options.krylov_maxiter)
             self.krylov_iterations += k
+            refresh = self.options.krylov_refresh
+            self._refresh = d is not None and refresh is not None and k > refresh
             reuse = d is not None
         elif reuse:
             d = self._linear.solve_again(rhs)

@@ -70,6 +70,13 @@ class NewtonOptions:
         the matrix and a solve with the old factors) cost 4.4 ms with SuperLU and 4.0 ms with
         PARDISO on the paper's mesh, a factorization 66 and 29 ms: 10 iterations stay below a
         SuperLU factorization and near a PARDISO one (the cut needs 5–6 per Newton system).
+    krylov_refresh
+        With ``krylov``: factorize at the next iteration when GMRES needed more than this many
+        iterations (the old factors are ageing); None (default): only when GMRES fails. Measured
+        with 5 on the paper's mesh (``bench_newton_linear.py``, 20 steps): 1.00 instead of 0.45
+        factorizations and 11.3 instead of 17.8 GMRES iterations per step, the CPU time within
+        the noise of two side-by-side runs either way (SuperLU 186.6 against 182.5 ms, PARDISO
+        133.7–136.6 against 141.5–148.0 ms): not worth a default.
     """
 
     tol: float = 1e-4
@@ -81,6 +88,7 @@ class NewtonOptions:
     reuse_factorization: bool = True
     krylov: bool = False
     krylov_maxiter: int = 10
+    krylov_refresh: int | None = None
 
     @property
     def correction_tolerance(self) -> float:
