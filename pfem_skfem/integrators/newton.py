@@ -53,6 +53,30 @@ class NewtonOptions:
         the same iterate, and a step that fails with reused factorizations is retried in full
         Newton before it is cut. The convergence tests are unchanged, so is the converged state
         (to them).
+    krylov
+        Solve each Newton system by GMRES preconditioned by the last factorization of this mesh
+        (kept from one step to the next), to ‖b − A Δ‖ ≤ ``correction_tolerance`` ‖b‖ (a
+        correction as accurate as the correction test asks of the iteration), and factorize the
+        new Newton matrix only when GMRES does not get there in ``krylov_maxiter`` iterations or
+        its direction fails the line search. The Newton matrix is assembled at every iteration
+        (the iteration stays Newton's, to that accuracy); it replaces ``reuse_factorization``'s
+        frozen directions. Off by default (a cutting scene turns it on: ``[implicit] krylov``).
+        Measured on the paper's mesh (5.3k particles, ``benchmarks/bench_newton_linear.py``, 20
+        steps): 3.20 Newton iterations and 0.45 factorizations per step against full Newton's 3.20
+        and 3.20 and modified Newton's 4.95 and 3.35, the same forces;
+        ``validation/results/newton_iterations.md`` for the reduced cut.
+    krylov_maxiter
+        GMRES iterations before the matrix is factorized instead. One iteration (a product with
+        the matrix and a solve with the old factors) cost 4.4 ms with SuperLU and 4.0 ms with
+        PARDISO on the paper's mesh, a factorization 66 and 29 ms: 10 iterations stay below a
+        SuperLU factorization and near a PARDISO one (the cut needs 5–6 per Newton system).
+    krylov_refresh
+        With ``krylov``: factorize at the next iteration when GMRES needed more than this many
+        iterations (the old factors are ageing); None (default): only when GMRES fails. Measured
+        with 5 on the paper's mesh (``bench_newton_linear.py``, 20 steps): 1.00 instead of 0.45
+        factorizations and 11.3 instead of 17.8 GMRES iterations per step, the CPU time within
+        the noise of two side-by-side runs either way (SuperLU 186.6 against 182.5 ms, PARDISO
+        133.7–136.6 against 141.5–148.0 ms): not worth a default.
     """
 
     tol: float = 1e-4
@@ -62,6 +86,9 @@ class NewtonOptions:
     line_search: bool = True
     predictor: str = "zero"
     reuse_factorization: bool = True
+    krylov: bool = False
+    krylov_maxiter: int = 10
+    krylov_refresh: int | None = None
 
     @property
     def correction_tolerance(self) -> float:
@@ -78,6 +105,8 @@ class NewtonOptions:
             raise ValueError(f"NewtonOptions.max_iterations must be >= 1, got {self.max_iterations}")
         if self.predictor not in ("previous", "zero"):
             raise ValueError(f"NewtonOptions.predictor must be 'previous' or 'zero', got {self.predictor!r}")
+        if self.krylov_maxiter < 1:
+            raise ValueError(f"NewtonOptions.krylov_maxiter must be >= 1, got {self.krylov_maxiter}")
         if self.max_cuts < 0:
             raise ValueError(f"NewtonOptions.max_cuts must be >= 0, got {self.max_cuts}")
 
