@@ -120,6 +120,8 @@ SCENE_KEYS_ADDED = {
     ("implicit", "reuse_factorization"): (("implicit",), "control", None, _always),
     ("implicit", "predictor"): (("implicit",), "control", None, _always),
     ("implicit", "krylov"): (("implicit",), "control", None, _always),
+    # single-step central differences are what every revision before the key does
+    ("explicit", "subcycling"): (("explicit",), "model", False, _always),
 }
 
 
