@@ -116,6 +116,20 @@ def scatter_thirds(share, t, out):
             out[t[e, a]] += s
 
 
+@numba.njit(cache=True, inline="always")
+def mixed_cauchy_stress(t, s_dev, J, p_nodal, sigma):
+    """The Cauchy stress of the mixed and nodal-pressure elements, σ = s/J + p̄ 1 with p̄ the
+    centroid value of the nodal pressure (MPa), into ``sigma`` (nelem, 4): the one place this
+    law is written (the single-step and the subcycled explicit passes use it)."""
+    for e in range(t.shape[0]):
+        pe = (p_nodal[t[e, 0]] + p_nodal[t[e, 1]] + p_nodal[t[e, 2]]) / 3.0
+        Je = J[e]
+        sigma[e, 0] = s_dev[e, 0] / Je + pe
+        sigma[e, 1] = s_dev[e, 1] / Je + pe
+        sigma[e, 2] = s_dev[e, 2] / Je
+        sigma[e, 3] = s_dev[e, 3] / Je + pe
+
+
 @numba.njit(cache=True)
 def explicit_node_pass(grads, areas, t, s_dev, J, p_nodal, mixed, mass, body_force, v_half, dir_dofs,
                        v_dir, h, sigma, f_int, a_out, v_out):
@@ -123,15 +137,8 @@ def explicit_node_pass(grads, areas, t, s_dev, J, p_nodal, mixed, mass, body_for
     ``sigma`` already holds τ/J), internal force P_u (:func:`~pfem_skfem.fem.kinematics.internal_force_into`),
     acceleration a = M_L⁻¹ (f_ext − P_u) (Eq. 72, zero on prescribed DOFs) and v = v_half + h/2 a
     (Eq. 73, prescribed DOFs ``v_dir``)."""
-    ne = t.shape[0]
     if mixed:
-        for e in range(ne):
-            pe = (p_nodal[t[e, 0]] + p_nodal[t[e, 1]] + p_nodal[t[e, 2]]) / 3.0
-            Je = J[e]
-            sigma[e, 0] = s_dev[e, 0] / Je + pe
-            sigma[e, 1] = s_dev[e, 1] / Je + pe
-            sigma[e, 2] = s_dev[e, 2] / Je
-            sigma[e, 3] = s_dev[e, 3] / Je + pe
+        mixed_cauchy_stress(t, s_dev, J, p_nodal, sigma)
     internal_force_into(grads, areas, t, sigma, f_int)
     hv = 0.5 * h
     for i in range(mass.shape[0]):

@@ -219,13 +219,7 @@ def _kinematic_J_share(idx, t, x, grads_last, J_last, dV0, J_out, share):
 def _nodal_stress_force(grads, areas, t, s_dev, J, p_nodal, sigma, f_out):
     """σ = s/J + p̄ 1 (p̄ the mean of the nodal pressures, as ``explicit_node_pass``) and the
     internal force of these elements into ``f_out`` (zeroed)."""
-    for e in range(t.shape[0]):
-        pe = (p_nodal[t[e, 0]] + p_nodal[t[e, 1]] + p_nodal[t[e, 2]]) / 3.0
-        Je = J[e]
-        sigma[e, 0] = s_dev[e, 0] / Je + pe
-        sigma[e, 1] = s_dev[e, 1] / Je + pe
-        sigma[e, 2] = s_dev[e, 2] / Je
-        sigma[e, 3] = s_dev[e, 3] / Je + pe
+    kernels.mixed_cauchy_stress(t, s_dev, J, p_nodal, sigma)
     internal_force_into(grads, areas, t, sigma, f_out)
 
 
