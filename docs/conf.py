@@ -75,7 +75,7 @@ _VALIDATED = (
     "pfem_skfem.integrators.implicit.ImplicitIntegrator.advance",
     "pfem_skfem.integrators.implicit.ImplicitIntegrator.step_size",
     "pfem_skfem.io.force_log.read_forces",
-    "pfem_skfem.cutting.run.replot.plot_run",
+    "pfem_skfem.cutting.saved.replot.plot_run",
 )
 numpydoc_validation_checks = {"PR01", "PR02", "RT01"}
 numpydoc_validation_exclude = {"^(?!(" + "|".join(re.escape(n) for n in _VALIDATED) + ")$)"}

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from pfem_skfem.cutting import main
-from pfem_skfem.cutting.run.animate import animate_run, chip_animation
+from pfem_skfem.cutting.saved.animate import animate_run, chip_animation
 from pfem_skfem.io import VTKSeries, read_frame
 
 from conftest import coarse_scene

@@ -195,9 +195,9 @@ def test_python_dash_m(tmp_path):
 
 
 def test_plot_calls_plot_run(tmp_path, monkeypatch, capsys):
-    """`pfem-skfem plot RUN --frame N` hands the folder and frame to cutting.run.plot_run."""
+    """`pfem-skfem plot RUN --frame N` hands the folder and frame to cutting.saved.plot_run."""
     calls = []
-    monkeypatch.setattr("pfem_skfem.cutting.run.plot_run",
+    monkeypatch.setattr("pfem_skfem.cutting.saved.plot_run",
                         lambda run_dir, frame=None, out_dir=None, replace=False:
                         calls.append((run_dir, frame, out_dir, replace))
                         or {"fields_png": run_dir / "f.png"})

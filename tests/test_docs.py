@@ -271,7 +271,7 @@ def test_sphinx_site_builds_without_warnings(site):
     warnings = [ln for ln in proc.stderr.splitlines() if "WARNING" in ln or "ERROR" in ln]
     assert not warnings, "\n".join(warnings[:20])
     assert (out / "physics.html").is_file() and (out / "reference.html").is_file()
-    assert (out / "api" / "pfem_skfem.cutting.run.replot.html").is_file()
+    assert (out / "api" / "pfem_skfem.cutting.saved.replot.html").is_file()
 
 
 @pytest.mark.slow

@@ -344,7 +344,7 @@ def test_summary_provenance_and_rounding():
 def test_plot_run_redraws_a_saved_run(tmp_path):
     """Synthetic run folder: scene.toml, forces.csv and three frames; any frame is redrawn."""
     from pfem_skfem.cutting import demo_scene_path, load_scene
-    from pfem_skfem.cutting.run import replot
+    from pfem_skfem.cutting.saved import replot
 
     scene = load_scene(demo_scene_path())
     (tmp_path / "scene.toml").write_text(scene.to_toml())

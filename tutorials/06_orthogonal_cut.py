@@ -359,7 +359,7 @@ print(f"  check: max von Mises in the file {cell_data['von_mises'].max():.1f} MP
 # under its cell) and `animate_run` writes the file.
 
 # %%
-from pfem_skfem.cutting.run import animate_run, chip_animation  # noqa: E402
+from pfem_skfem.cutting.saved import animate_run, chip_animation  # noqa: E402
 
 if __name__ == "__main__":
     anim, film = chip_animation(OUT / first, "temperature", fps=3)

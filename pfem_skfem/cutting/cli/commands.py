@@ -327,9 +327,9 @@ def _plot(args) -> int:
         raise InputError(f"run folder not found: {run_dir}")
     from ..run.checkpoint import CheckpointError
     try:
-        from ..run import plot_run
+        from ..saved import plot_run
     except ImportError:
-        raise InputError("this version of pfem_skfem has no pfem_skfem.cutting.run.replot.plot_run") from None
+        raise InputError("this version of pfem_skfem has no pfem_skfem.cutting.saved.plot_run") from None
     try:
         written = plot_run(run_dir, frame=args.frame, out_dir=args.out, replace=args.replace)
     except FileNotFoundError as err:
@@ -345,7 +345,7 @@ def _plot(args) -> int:
 
 def _animate(args) -> int:
     from ...io import FIELDS
-    from ..run.animate import animate_run, writer_for
+    from ..saved.animate import animate_run, writer_for
     from ..run.checkpoint import CheckpointError
 
     run_dir = Path(args.dir)

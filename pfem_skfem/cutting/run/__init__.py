@@ -9,23 +9,21 @@
 * :mod:`.folder` — the run folder: what a run writes, its marker, its lock, overwrite;
 * :mod:`.checkpoint` — the driver's counters and the resumable ``checkpoint.npz``;
 * :mod:`.contact_checks`, :mod:`.inertia_guard` — the checks at every remesh and frame;
-* :mod:`.chip`, :mod:`.metrics` — the chip's measures; steady forces, maxima and the summary;
-* :mod:`.replot` — the plots of a saved run redrawn from its files;
-* :mod:`.animate` — the frames of a saved run as an animation with the tool.
+* :mod:`.chip`, :mod:`.metrics` — the chip's measures; steady forces, maxima and the summary.
+
+(What is drawn from a saved run folder is :mod:`pfem_skfem.cutting.saved`.)
 """
 
-from .animate import animate_run, chip_animation
 from .checkpoint import Counters, read_checkpoint, restore
 from .folder import (RunFolderError, RunFolderLock, foreign_entries, made_by_a_run, prepare_run_folder,
                      read_failure, write_failure)
 from .chip import FACE_LAYER, chip_of_checkpoint, chip_particles, chip_thickness
 from .driver import CuttingRun, RunFailure, RunTerminated
 from .launch import resume_run, run_scene
-from .replot import plot_run
 from .setup import RunSetup, initial_cloud, remesh_options, tool_contact
 
-__all__ = ["animate_run", "chip_animation", "chip_of_checkpoint", "chip_particles", "chip_thickness", "Counters", "CuttingRun",
-           "FACE_LAYER", "initial_cloud", "plot_run", "prepare_run_folder", "read_checkpoint",
+__all__ = ["chip_of_checkpoint", "chip_particles", "chip_thickness", "Counters", "CuttingRun",
+           "FACE_LAYER", "initial_cloud", "prepare_run_folder", "read_checkpoint",
            "remesh_options", "restore", "resume_run", "run_scene", "RunFailure", "RunFolderError",
            "RunFolderLock", "RunTerminated", "foreign_entries", "made_by_a_run", "read_failure", "RunSetup", "tool_contact",
            "write_failure"]

@@ -20,7 +20,7 @@ import numpy as np
 from ...io import FIELDS, read_frame
 from ...io.vtk import read_vtu_mesh
 from ...io.plots import DIVERGING, cutting_zone
-from .folder import lock_run_folder
+from ..run.folder import lock_run_folder
 from .replot import _check_against_checkpoint, frame_files
 
 __all__ = ["ANIMATION_SUFFIXES", "animate_run", "chip_animation", "writer_for"]

@@ -14,8 +14,8 @@ from pathlib import Path
 import numpy as np
 
 from ...io import plot_field_data, plot_forces, read_frame
-from . import checkpoint
-from .folder import RunFolderError, lock_run_folder, lost_outputs
+from ..run import checkpoint
+from ..run.folder import RunFolderError, lock_run_folder, lost_outputs
 
 __all__ = ["frame_files", "plot_run", "REPLOT_FIELDS", "REPLOT_FORCES"]
 
