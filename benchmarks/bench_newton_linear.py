@@ -21,13 +21,18 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 
-#: name -> NewtonOptions edits
+#: name -> NewtonOptions edits (η: krylov_rtol, the GMRES forcing term; refresh: krylov_refresh)
 VARIANTS = {
     "modified Newton": {"reuse_factorization": True, "krylov": False},
     "full Newton": {"reuse_factorization": False, "krylov": False},
-    "GMRES on the last factorization": {"krylov": True},
-    "GMRES, refactorized after > 5": {"krylov": True, "krylov_refresh": 5},
-    "GMRES, refactorized after > 7": {"krylov": True, "krylov_refresh": 7},
+    "GMRES, eta 1e-4, refresh none": {"krylov": True, "krylov_rtol": None, "krylov_refresh": None},
+    "GMRES, eta 1e-2, refresh none": {"krylov": True, "krylov_rtol": 1e-2, "krylov_refresh": None},
+    "GMRES, eta 1e-1, refresh none": {"krylov": True, "krylov_rtol": 1e-1, "krylov_refresh": None},
+    "GMRES, eta 0.3, refresh none": {"krylov": True, "krylov_rtol": 0.3, "krylov_refresh": None},
+    "GMRES, eta 1e-2, refresh 3": {"krylov": True, "krylov_rtol": 1e-2, "krylov_refresh": 3},
+    "GMRES, eta 1e-2, refresh 4": {"krylov": True, "krylov_rtol": 1e-2, "krylov_refresh": 4},
+    "GMRES, eta 1e-2, refresh 5 (default)": {"krylov": True, "krylov_rtol": 1e-2, "krylov_refresh": 5},
+    "GMRES, eta 1e-2, refresh 6": {"krylov": True, "krylov_rtol": 1e-2, "krylov_refresh": 6},
 }
 
 
@@ -47,10 +52,10 @@ def main(argv=None) -> int:
 
     out = {name: measure(CHECKPOINT_IMPLICIT, "implicit", a.steps, newton=edits) for name, edits in VARIANTS.items()}
     ref = next(iter(out.values()))
-    print(f"{'variant':34s} {'CPU ms':>8s} {'wall ms':>8s} {'ratio':>6s} {'Newton':>6s} {'factor.':>7s} "
+    print(f"{'variant':38s} {'CPU ms':>8s} {'wall ms':>8s} {'ratio':>6s} {'Newton':>6s} {'factor.':>7s} "
           f"{'GMRES':>6s} {'F_c':>9s} {'F_f':>9s}", file=sys.stderr if a.json else sys.stdout)
     for name, m in out.items():
-        print(f"{name:34s} {m['cpu_ms_per_step']:8.1f} {m['wall_ms_per_step']:8.1f} "
+        print(f"{name:38s} {m['cpu_ms_per_step']:8.1f} {m['wall_ms_per_step']:8.1f} "
               f"{ref['cpu_ms_per_step'] / m['cpu_ms_per_step']:6.2f} {m['newton_iterations']:6.2f} "
               f"{m['factorizations_per_step']:7.2f} {m['krylov_iterations_per_step']:6.2f} "
               f"{m['Fc_N_per_mm']:9.4f} {m['Ff_N_per_mm']:9.4f}", file=sys.stderr if a.json else sys.stdout)

@@ -290,3 +290,31 @@ def test_fixed_pattern_kernel_equals_unique_keys(distorted, mixed):
     assert np.array_equal(pat.indptr, indptr) and np.array_equal(pat.indices, indices)
     assert np.array_equal(pat.scatter, scatter) and np.array_equal(pat.keys, keys)
     assert pat.nnz == keys.size and (pat.scatter < 0).any()
+
+
+def test_implicit_heat_on_kept_factors_equals_fresh_factorizations():
+    """From its second step the kernels path solves the first heat Newton system by GMRES on the
+    factors of an earlier step (thermal.KRYLOV_RTOL): over steps on a moving mesh with a
+    T-dependent source, the temperatures equal those of a factorization at every step to far
+    below the heat tolerance (GMRES stops at 1e-8 of the residual, the Newton test is 1e-10 here),
+    and one factorization served all the steps."""
+    points, tri, prob = _compression(nx=6, thermal=True)
+    s0 = State.initial(points, tri.shape[0], 293.0)
+    dV0 = prob.reference_volumes(s0)
+    r0 = np.random.default_rng(4).uniform(0, 1e6, tri.shape[0])
+
+    def src(Te):
+        return r0 * (1 - 1e-3 * (Te - 293.0)), -1e-3 * r0
+
+    kept = ImplicitHeat(prob, s0, dV0, tol=1e-10)
+    T_kept = T_fresh = s0.T
+    for k in range(1, 6):
+        x = points * (1 + 0.002 * k)            # the mesh moves from step to step
+        T_kept, _ = kept.solve(T_kept, x, 1e-4, src)
+        fresh = ImplicitHeat(prob, s0, dV0, tol=1e-10)   # no factors to keep: a factorization
+        T_fresh, _ = fresh.solve(T_fresh, x, 1e-4, src)
+        assert fresh.krylov_iterations == 0
+    assert kept.factorizations == 1 and kept.krylov_iterations >= 4
+    rise = T_fresh.max() - 293.0
+    assert rise > 1.0
+    assert np.max(np.abs(T_kept - T_fresh)) <= 1e-9 * rise

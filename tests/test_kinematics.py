@@ -138,3 +138,18 @@ def test_compose_equals_einsum_bit_for_bit():
     rng = np.random.default_rng(8)
     A, B = rng.normal(size=(2, 5000, 2, 2))
     assert np.array_equal(kinematics.compose(A, B), np.einsum("eij,ejk->eik", A, B))
+
+
+def test_inverse_2x2_equals_lapack_inverse(distorted):
+    # the relative deformation gradients of the distorted mesh (det F > 0, condition numbers up to
+    # a few): the adjugate formula and LAPACK's LU differ by a few ε of the entries; F F⁻¹ = I
+    X, x, t, _ = distorted
+    grads_X, _ = kinematics.element_gradients(X, t)
+    F = kinematics.relative_deformation_gradient(grads_X, x, t)
+    Finv = kinematics.inverse_2x2(F)
+    ref = np.linalg.inv(F)
+    assert np.max(np.abs(Finv - ref)) <= 1e-13 * np.max(np.abs(ref))
+    assert np.max(np.abs(kinematics.compose(F, Finv) - np.eye(2))) <= 1e-13
+    # a rotation by 90° and a stretch: the closed form, exactly
+    R = np.array([[[0.0, -2.0], [0.5, 0.0]]])
+    assert np.array_equal(kinematics.inverse_2x2(R), np.array([[[0.0, 2.0], [-0.5, 0.0]]]))

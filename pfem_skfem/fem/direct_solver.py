@@ -32,6 +32,8 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
+from .krylov import gmres_right
+
 __all__ = ["pardiso_available", "resolve_solver", "PatternSolver"]
 
 _PARDISO = None
@@ -159,24 +161,17 @@ class PatternSolver:
         an earlier, nearby matrix): (x, iterations), x None if there is no factorization or GMRES
         did not reach ‖b − A x‖ ≤ ``rtol`` ‖b‖ within ``maxiter`` iterations (one cycle, no
         restart). Each iteration costs a product with ``A`` and a solve with the old factors,
-        no factorization.
+        no factorization (:func:`.krylov.gmres_right`).
         """
         if self._again is None:
             return None, 0
-        n = A.shape[0]
-        M = spla.LinearOperator((n, n), matvec=self._again, dtype=float)
-        count = [0]
-
-        def inner(_):
-            count[0] += 1
         b = np.ascontiguousarray(b, dtype=float)
-        x, info = spla.gmres(A, b, rtol=rtol, atol=0.0, restart=maxiter, maxiter=1, M=M,
-                             callback=inner, callback_type="pr_norm")
-        # scipy's test is on the true residual already; checked again, as the direct solves are
-        if info != 0 or not np.all(np.isfinite(x)) or not (
-                np.linalg.norm(A @ x - b) <= rtol * np.linalg.norm(b)):
-            return None, count[0]
-        return x, count[0]
+        x, k, _ = gmres_right(A.__matmul__, self._again, b, rtol, maxiter)
+        # the Givens estimate is the true residual in exact arithmetic; checked with one product,
+        # as the direct solves are by their backward error
+        if not np.all(np.isfinite(x)) or not (np.linalg.norm(A @ x - b) <= rtol * np.linalg.norm(b)):
+            return None, k
+        return x, k
 
     def _same_structure(self, A) -> bool:
         p = self.pattern

@@ -186,6 +186,7 @@ class ImplicitIntegrator(TimeIntegrator):
         self._mass_data = pattern.scatter_matrix(self.M)
         self._pp_data = (pattern.scatter_matrix(sp.block_diag([sp.csr_matrix((nu, nu)), self.Mpp]))
                          if problem.mixed else np.zeros(pattern.nnz))
+        self._base_data = None         # (h, (4/h²) M + M_pp) in the pattern's order (_tangent)
         # contact: multipliers λ (n,) of the augmented Lagrangian during a step (None: plain penalty)
         self._lam = None
         self._full_newton = False      # set while a step is retried without reused factorizations
@@ -295,7 +296,10 @@ class ImplicitIntegrator(TimeIntegrator):
         if self.assembly == "forms":
             return self._tangent_forms(ev, c, h)
         pat = self.pattern
-        data = (4.0 / h**2) * self._mass_data + self._pp_data
+        if self._base_data is None or self._base_data[0] != h:
+            # the step's constant part, (4/h²) M + M_p + M_stab, formed once per step size
+            self._base_data = (h, (4.0 / h**2) * self._mass_data + self._pp_data)
+        data = self._base_data[1].copy()
         J = ev.J_new if prob.mixed else np.ones(prob.nelem)
         fast.fill_mechanical(data, pat.scatter, ev.grads, ev.areas, np.ascontiguousarray(c),
                              np.ascontiguousarray(ev.sigma), J, prob.mixed)
@@ -330,7 +334,7 @@ class ImplicitIntegrator(TimeIntegrator):
         penetration tolerance. Raises :class:`NotConverged` with the residual history."""
         opt = self.options
         t_new = s.t + h
-        F_n_inv = np.linalg.inv(kinematics.relative_deformation_gradient(self.grads_X, s.x, self.t))
+        F_n_inv = kinematics.inverse_2x2(kinematics.relative_deformation_gradient(self.grads_X, s.x, self.t))
         # λ starts from the start state's contact force (warm start); the start is evaluated with it
         augmented = self.contact is not None and getattr(self.contact, "augmented", False)
         self._lam = self.contact.initial_multiplier(s) if augmented else None
@@ -437,7 +441,7 @@ class ImplicitIntegrator(TimeIntegrator):
             A = self._tangent(ev, h)
             d, k = None, 0
             if not self._refresh:
-                d, k = self._linear.krylov(A, rhs, self.options.correction_tolerance, self.options.krylov_maxiter)
+                d, k = self._linear.krylov(A, rhs, self.options.forcing_term, self.options.krylov_maxiter)
             self.krylov_iterations += k
             refresh = self.options.krylov_refresh
             self._refresh = d is not None and refresh is not None and k > refresh

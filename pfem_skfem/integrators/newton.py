@@ -54,29 +54,40 @@ class NewtonOptions:
         Newton before it is cut. The convergence tests are unchanged, so is the converged state
         (to them).
     krylov
-        Solve each Newton system by GMRES preconditioned by the last factorization of this mesh
-        (kept from one step to the next), to ‖b − A Δ‖ ≤ ``correction_tolerance`` ‖b‖ (a
-        correction as accurate as the correction test asks of the iteration), and factorize the
-        new Newton matrix only when GMRES does not get there in ``krylov_maxiter`` iterations or
-        its direction fails the line search. The Newton matrix is assembled at every iteration
-        (the iteration stays Newton's, to that accuracy); it replaces ``reuse_factorization``'s
-        frozen directions. Off by default (a cutting scene turns it on: ``[implicit] krylov``).
-        Measured on the paper's mesh (5.3k particles, ``benchmarks/bench_newton_linear.py``, 20
-        steps): 3.20 Newton iterations and 0.45 factorizations per step against full Newton's 3.20
-        and 3.20 and modified Newton's 4.95 and 3.35, the same forces;
-        ``validation/results/newton_iterations.md`` for the reduced cut.
+        Solve each Newton system by right-preconditioned GMRES (:func:`.krylov.gmres_right`) on
+        the last factorization of this mesh (kept from one step to the next), to
+        ‖b − A Δ‖ ≤ η ‖b‖ (``krylov_rtol``), and factorize the new Newton matrix only when GMRES
+        does not get there in ``krylov_maxiter`` iterations, when it needed more than
+        ``krylov_refresh`` (then at the next iteration), or when its direction fails the line
+        search. The Newton matrix is assembled at every iteration (the iteration stays Newton's,
+        to that accuracy); it replaces ``reuse_factorization``'s frozen directions. Off by default
+        (a cutting scene turns it on: ``[implicit] krylov``). Measured side by side on the paper's
+        mesh (5.3k particles, 20 steps from one state, ``python benchmarks/bench_newton_linear.py
+        [--solver splu]``): with the defaults, 3.35 Newton iterations, 0.25 factorizations and 11.7
+        GMRES iterations per step, 111.5 ms CPU with SuperLU and 77.1 ms with PARDISO, against
+        full Newton's 3.30 iterations and factorizations, 247.1 and 140.8 ms, and modified
+        Newton's 5.30 iterations and 3.20 factorizations, 263.5 and 157.9 ms; the tool forces
+        agree to 1·10⁻⁵ (F_c) and 1·10⁻⁵ (F_f); ``validation/results/newton_iterations.md`` for
+        the reduced cut.
+    krylov_rtol
+        The forcing term η of the inexact Newton iteration (Dembo, Eisenstat & Steihaug 1982):
+        GMRES stops at ‖b − A Δ‖ ≤ η ‖b‖; None = ``correction_tolerance``. The cut's Newton
+        iterations reduce ‖R‖ 50× and then 10–20× (``validation/results/newton_iterations.md``):
+        an η well below those ratios leaves the iteration Newton's. In the same run (no refresh):
+        η = 10⁻⁴, 10⁻², 10⁻¹, 0.3 take 3.30, 3.30, 4.45, 6.15 Newton and 23.7, 21.8, 18.2, 17.9
+        GMRES iterations per step; 10⁻² is the loosest that costs no Newton iteration.
     krylov_maxiter
-        GMRES iterations before the matrix is factorized instead. One iteration (a product with
-        the matrix and a solve with the old factors) cost 4.4 ms with SuperLU and 4.0 ms with
-        PARDISO on the paper's mesh, a factorization 66 and 29 ms: 10 iterations stay below a
-        SuperLU factorization and near a PARDISO one (the cut needs 5–6 per Newton system).
+        GMRES iterations before the matrix is factorized instead. An iteration (a product with the
+        matrix and a solve with the old factors) costs about 3.5 ms with SuperLU on the paper's
+        mesh and a factorization about 60 ms: 10 iterations stay below a factorization.
     krylov_refresh
         With ``krylov``: factorize at the next iteration when GMRES needed more than this many
-        iterations (the old factors are ageing); None (default): only when GMRES fails. Measured
-        with 5 on the paper's mesh (``bench_newton_linear.py``, 20 steps): 1.00 instead of 0.45
-        factorizations and 11.3 instead of 17.8 GMRES iterations per step, the CPU time within
-        the noise of two side-by-side runs either way (SuperLU 186.6 against 182.5 ms, PARDISO
-        133.7–136.6 against 141.5–148.0 ms): not worth a default.
+        iterations (the old factors are ageing); None: only when GMRES fails. In the same run
+        (η = 10⁻²): None, 3, 4, 5, 6 take 0.05, 1.00, 0.70, 0.25, 0.10 factorizations and 21.8,
+        7.3, 8.7, 11.7, 13.6 GMRES iterations per step; priced at 60 ms a factorization and 3.5 ms
+        a GMRES iteration (SuperLU) that is 79, 86, 72, 56, 53 ms of linear algebra per step, at
+        29 and 4 ms (PARDISO) 89, 58, 55, 54, 57 ms: 5 is near the cheapest for both solvers.
+        The tool forces of all of them agree to 1·10⁻⁵.
     """
 
     tol: float = 1e-4
@@ -87,13 +98,19 @@ class NewtonOptions:
     predictor: str = "zero"
     reuse_factorization: bool = True
     krylov: bool = False
+    krylov_rtol: float | None = 1e-2
     krylov_maxiter: int = 10
-    krylov_refresh: int | None = None
+    krylov_refresh: int | None = 5
 
     @property
     def correction_tolerance(self) -> float:
         """The tolerance of the correction test (``correction_tol``, or ``tol`` if None)."""
         return self.tol if self.correction_tol is None else self.correction_tol
+
+    @property
+    def forcing_term(self) -> float:
+        """η of the GMRES solves (``krylov_rtol``, or ``correction_tolerance`` if None)."""
+        return self.correction_tolerance if self.krylov_rtol is None else self.krylov_rtol
 
     def __post_init__(self):
         if not 0.0 < self.tol < 1.0:
@@ -105,6 +122,10 @@ class NewtonOptions:
             raise ValueError(f"NewtonOptions.max_iterations must be >= 1, got {self.max_iterations}")
         if self.predictor not in ("previous", "zero"):
             raise ValueError(f"NewtonOptions.predictor must be 'previous' or 'zero', got {self.predictor!r}")
+        if self.krylov_rtol is not None and not 0.0 < self.krylov_rtol < 1.0:
+            raise ValueError(f"NewtonOptions.krylov_rtol must lie in (0, 1) or be None, got {self.krylov_rtol}")
+        if self.krylov_refresh is not None and self.krylov_refresh < 1:
+            raise ValueError(f"NewtonOptions.krylov_refresh must be >= 1 or None, got {self.krylov_refresh}")
         if self.krylov_maxiter < 1:
             raise ValueError(f"NewtonOptions.krylov_maxiter must be >= 1, got {self.krylov_maxiter}")
         if self.max_cuts < 0:

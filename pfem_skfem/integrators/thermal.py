@@ -23,6 +23,7 @@ from skfem import asm
 
 from ..fem import assembly as fast
 from ..fem import forms, kinematics, particle_bases
+from ..fem.krylov import gmres_right
 from .stable_step import thermal_stable_step
 
 __all__ = ["ASSEMBLIES", "ExplicitHeat", "ImplicitHeat", "check_assembly", "thermal_stable_step"]
@@ -30,6 +31,12 @@ __all__ = ["ASSEMBLIES", "ExplicitHeat", "ImplicitHeat", "check_assembly", "ther
 #: how the integrators evaluate their operators: the compiled kernels (default) or the scikit-fem
 #: forms that define them (slow; for teaching and for checking the kernels)
 ASSEMBLIES = ("kernels", "forms")
+
+#: GMRES of the heat step's first Newton iteration on the factors of an earlier step: the
+#: relative residual it stops at (far below the Newton test's 1e-4, so that the iteration count
+#: of the heat Newton is the direct solve's) and the iterations before a fresh factorization
+KRYLOV_RTOL = 1e-8
+KRYLOV_MAXITER = 8
 
 
 def check_assembly(assembly: str) -> str:
@@ -147,6 +154,9 @@ class ImplicitHeat:
             self._capacity_data = pattern.scatter_matrix(sp.diags(self.capacity))
             # PARDISO analyses this pattern once; the iterations only refactorize
             self._linear = fast.PatternSolver(pattern, solver)
+        self.factorizations = 0        # heat matrices factorized so far
+        self.krylov_iterations = 0     # GMRES iterations on kept factors so far
+        self._forms_lu = None          # the forms path's last factorization
 
     def solve(self, T_n: np.ndarray, x_new: np.ndarray, dt: float, heat_source_of) -> tuple[np.ndarray, int]:
         """Return (θ_{n+1}, Newton iterations).
@@ -173,10 +183,22 @@ class ImplicitHeat:
             # K_plast with the centroid rule = exact Jacobian of f for centroid-evaluated r(θ)
             Kp = asm(forms.plastic_heat_tangent_form, bases.s1,
                      **forms.form_kwargs(bases.s1, None, drdtheta=drdT))
-            # as the kernels path: iterations 2-3 solve with the first iteration's factorization
+            # as the kernels path: iterations 2-3 solve with the first iteration's factorization,
+            # the first by GMRES on the factors of the last step where they exist
+            dT = None
             if not 2 <= it <= 3:
-                lu = spla.splu((C + K - Kp).tocsr()[free][:, free].tocsc())
-            dT = lu.solve(-R[free])
+                A = (C + K - Kp).tocsr()[free][:, free].tocsc()
+                if it == 1 and self._forms_lu is not None and self._forms_lu.shape == A.shape:
+                    dT, kk, _ = gmres_right(A.__matmul__, self._forms_lu.solve, -R[free],
+                                            KRYLOV_RTOL, KRYLOV_MAXITER)
+                    self.krylov_iterations += kk
+                    if not np.linalg.norm(A @ dT + R[free]) <= KRYLOV_RTOL * np.linalg.norm(R[free]):
+                        dT = None
+                if dT is None:
+                    self.factorizations += 1
+                    self._forms_lu = spla.splu(A)
+            if dT is None:
+                dT = self._forms_lu.solve(-R[free])
             T[free] += dT
             # Eqs. 67–68
             r_new, _ = heat_source_of(T[self.t].mean(axis=1))
@@ -220,7 +242,17 @@ class ImplicitHeat:
             if dT is None:
                 data = self._capacity_data / dt
                 fast.fill_thermal(data, pat.scatter, grads, areas, k, np.ascontiguousarray(drdT, dtype=float))
-                dT = self._linear.solve(pat.matrix(data), -R[order])
+                A = pat.matrix(data)
+                if it == 1:
+                    # the matrix of the last step differs by the motion of the nodes and the
+                    # plastic heat's slope; GMRES on its factors converges in 1-2 iterations (the
+                    # capacity C/Δt dominates: k Δt/(ρc h²) ≈ 0.03 at the tool tip of the paper's
+                    # cut), where a factorization costs as much as ~10 of them
+                    dT, kk = self._linear.krylov(A, -R[order], KRYLOV_RTOL, KRYLOV_MAXITER)
+                    self.krylov_iterations += kk
+                if dT is None:
+                    self.factorizations += 1
+                    dT = self._linear.solve(A, -R[order])
             T[order] += dT
             # Eqs. 67–68
             r, drdT = heat_source_of(T[t].mean(axis=1))
