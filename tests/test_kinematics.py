@@ -153,3 +153,23 @@ def test_inverse_2x2_equals_lapack_inverse(distorted):
     # a rotation by 90° and a stretch: the closed form, exactly
     R = np.array([[[0.0, -2.0], [0.5, 0.0]]])
     assert np.array_equal(kinematics.inverse_2x2(R), np.array([[[0.0, 2.0], [-0.5, 0.0]]]))
+
+
+def test_step_deformation_gradients_equal_the_separate_passes_bit_for_bit(distorted):
+    X, x, t, rng = distorted
+    grads_X, _ = kinematics.element_gradients(X, t)
+    F_n_inv = np.linalg.inv(np.eye(2) + 0.1 * rng.normal(size=(t.shape[0], 2, 2)))
+    F, f, bad = kinematics.step_deformation_gradients(grads_X, x, t, F_n_inv)
+    F_ref = kinematics.relative_deformation_gradient(grads_X, x, t)
+    assert np.array_equal(F, F_ref)
+    assert np.array_equal(f, kinematics.compose(F_ref, F_n_inv))
+    assert bad == 0
+    # an element turned inside out (its vertex a moved across the opposite edge, to the fourth
+    # vertex of the parallelogram: det F < 0) is counted, and only it
+    a, b, c = t[0]
+    xx = x.copy()
+    xx[a] = x[b] + x[c] - x[a]
+    F_bad = kinematics.relative_deformation_gradient(grads_X, xx, t)
+    n_bad = int(np.sum(~(F_bad[:, 0, 0] * F_bad[:, 1, 1] - F_bad[:, 0, 1] * F_bad[:, 1, 0] > 0)))
+    assert n_bad >= 1
+    assert kinematics.step_deformation_gradients(grads_X, xx, t, F_n_inv)[2] == n_bad

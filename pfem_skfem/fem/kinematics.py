@@ -22,7 +22,7 @@ import numba
 import numpy as np
 
 __all__ = [
-    "gradients_into", "element_gradients", "relative_deformation_gradient", "compose", "inverse_2x2",
+    "gradients_into", "element_gradients", "relative_deformation_gradient", "compose", "inverse_2x2", "step_deformation_gradients",
     "internal_force_into", "internal_force", "scalar_load_into", "nodal_scalar_load",
     "lumped_mass", "conduction_into", "conduction_product",
 ]
@@ -106,6 +106,32 @@ def relative_deformation_gradient(grads_n, x_new, t):
                 for j in range(2):
                     f[e, i, j] += x_new[node, i] * grads_n[e, a, j]
     return f
+
+
+@numba.njit(cache=True)
+def step_deformation_gradients(grads_X, x_new, t, F_n_inv):
+    """F = ∂x_{n+1}/∂X per element (``grads_X`` on the reference X) and the step's relative
+    gradient f = F F_n⁻¹, both (nelem, 2, 2), and the number of elements with det F ≤ 0.
+
+    One pass for :func:`relative_deformation_gradient`, the determinant check and
+    :func:`compose` of the implicit residual, the same sums in the same order (bit for bit,
+    tests/test_kinematics.py)."""
+    ne = t.shape[0]
+    F = np.zeros((ne, 2, 2))
+    f = np.empty((ne, 2, 2))
+    bad = 0
+    for e in range(ne):
+        for a in range(3):
+            node = t[e, a]
+            for i in range(2):
+                for j in range(2):
+                    F[e, i, j] += x_new[node, i] * grads_X[e, a, j]
+        if not (F[e, 0, 0] * F[e, 1, 1] - F[e, 0, 1] * F[e, 1, 0] > 0.0):
+            bad += 1
+        for i in range(2):
+            for k in range(2):
+                f[e, i, k] = F[e, i, 0] * F_n_inv[e, 0, k] + F[e, i, 1] * F_n_inv[e, 1, k]
+    return F, f, bad
 
 
 @numba.njit(cache=True)

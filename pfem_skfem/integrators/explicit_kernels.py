@@ -18,6 +18,7 @@ import numpy as np
 
 from ..fem import conduction_into, gradients_into, internal_force_into, scalar_load_into
 from ..material import homologous, jc_arguments
+from ..material.return_mapping import mixed_cauchy_row
 
 __all__ = [
     "explicit_predictor", "explicit_kinematics_pass", "scatter_thirds", "explicit_node_pass",
@@ -119,15 +120,12 @@ def scatter_thirds(share, t, out):
 @numba.njit(cache=True, inline="always")
 def mixed_cauchy_stress(t, s_dev, J, p_nodal, sigma):
     """The Cauchy stress of the mixed and nodal-pressure elements, σ = s/J + p̄ 1 with p̄ the
-    centroid value of the nodal pressure (MPa), into ``sigma`` (nelem, 4): the one place this
-    law is written (the single-step and the subcycled explicit passes use it)."""
+    centroid value of the nodal pressure (MPa), into ``sigma`` (nelem, 4), by the law's one
+    statement (:func:`pfem_skfem.material.return_mapping.mixed_cauchy_row`; the single-step and the
+    subcycled explicit passes use this)."""
     for e in range(t.shape[0]):
         pe = (p_nodal[t[e, 0]] + p_nodal[t[e, 1]] + p_nodal[t[e, 2]]) / 3.0
-        Je = J[e]
-        sigma[e, 0] = s_dev[e, 0] / Je + pe
-        sigma[e, 1] = s_dev[e, 1] / Je + pe
-        sigma[e, 2] = s_dev[e, 2] / Je
-        sigma[e, 3] = s_dev[e, 3] / Je + pe
+        mixed_cauchy_row(s_dev, J[e], pe, sigma, e)
 
 
 @numba.njit(cache=True)

@@ -36,7 +36,8 @@ import scipy.sparse as sp
 from ..fem import (Problem, State, forms, kinematics, lumped_mass, particle_bases, pressure_matrix,
                    volumetric_load)
 from ..fem import assembly as fast
-from ..material import mixed_cauchy, plastic_heat, plastic_power, return_mapping, spatial_tangent
+from ..material import (ReturnMappingWorkspace, mixed_cauchy, plastic_heat, plastic_power, return_mapping,
+                        spatial_tangent)
 from .base import CarriedIncrement, TimeIntegrator, equal_substeps
 from .failure import NumericalFailure
 from .newton import NewtonOptions, NotConverged, line_search, residual_ratio
@@ -187,6 +188,9 @@ class ImplicitIntegrator(TimeIntegrator):
         self._pp_data = (pattern.scatter_matrix(sp.block_diag([sp.csr_matrix((nu, nu)), self.Mpp]))
                          if problem.mixed else np.zeros(pattern.nnz))
         self._base_data = None         # (h, (4/h²) M + M_pp) in the pattern's order (_tangent)
+        self._T_elem = None            # (T array, its centroid values) of the step in progress
+        # the return mapping's work arrays, kept over the evaluations on this mesh
+        self._rm_workspace = ReturnMappingWorkspace(problem.nelem, mat, rate_dependent=problem.rate_dependent)
         # contact: multipliers λ (n,) of the augmented Lagrangian during a step (None: plain penalty)
         self._lam = None
         self._full_newton = False      # set while a step is retried without reused factorizations
@@ -236,15 +240,19 @@ class ImplicitIntegrator(TimeIntegrator):
         self.evaluations += 1
         prob = self.problem
         t = self.t
-        F = kinematics.relative_deformation_gradient(self.grads_X, x, t)
-        detF = F[:, 0, 0] * F[:, 1, 1] - F[:, 0, 1] * F[:, 1, 0]
-        if not np.all(detF > 0.0):
+        F, f_rel, inverted = kinematics.step_deformation_gradients(self.grads_X, x, t, F_n_inv)
+        if inverted:
+            detF = F[:, 0, 0] * F[:, 1, 1] - F[:, 0, 1] * F[:, 1, 0]
             raise NotConverged(f"inverted element(s) {np.flatnonzero(~(detF > 0))[:5].tolist()}", [])
-        f_rel = kinematics.compose(F, F_n_inv)
-        T_elem = s.T[t].mean(axis=1)
-        # the start state's plastic rate starts the Δγ Newton: fewer iterations, same root
+        # the temperature is held during the mechanical step (isothermal split): its centroid
+        # values are those of the step's start state at every evaluation of the step
+        if self._T_elem is None or self._T_elem[0] is not s.T:
+            self._T_elem = (s.T, s.T[t].mean(axis=1))
+        T_elem = self._T_elem[1]
+        # the start state's plastic rate starts the Δγ Newton: fewer iterations, same root; the
+        # mesh's workspace keeps the start-of-step powers over the step's evaluations
         rm = return_mapping(f_rel, s.material, T_elem, h, prob.material, rate_dependent=prob.rate_dependent,
-                            rate_guess=s.eps_p_rate)
+                            rate_guess=s.eps_p_rate, workspace=self._rm_workspace)
         if prob.mixed:
             p_elem = p[t].mean(axis=1)
             sigma = mixed_cauchy(rm, p_elem)

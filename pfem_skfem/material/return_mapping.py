@@ -30,9 +30,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
+import numba
 import numpy as np
 
-from .state import ONE4, MaterialState
+from .state import MaterialState
 from .workspace import SIGMA_IRREDUCIBLE, ReturnMappingWorkspace, trial_inputs_from_f
 
 if TYPE_CHECKING:
@@ -94,7 +95,8 @@ class ReturnMapping:
 # ------------------------------------------------------------------------------ return mapping
 def return_mapping(f, state: MaterialState, T, dt: float, material: "JohnsonCook", *,
                    rate_dependent: bool = True, tol: float = 1e-12,
-                   max_iter: int = 100, rate_guess=None) -> ReturnMapping:
+                   max_iter: int = 100, rate_guess=None,
+                   workspace: ReturnMappingWorkspace | None = None) -> ReturnMapping:
     """J2 finite-strain return mapping, Simo & Hughes Box 9.1 (docs/physics.md §4 steps 1–7).
 
     Parameters
@@ -119,6 +121,12 @@ def return_mapping(f, state: MaterialState, T, dt: float, material: "JohnsonCook
         Plastic rate ė^p [1/s] per point to start the Newton iteration on Δγ from (e.g. the
         previous step's); where it is not positive, or if None, the perfectly-plastic estimate.
         It changes the number of iterations, not the root (to ``tol``).
+    workspace : ReturnMappingWorkspace, optional
+        Work arrays of n points for the same material and options, kept by the caller across
+        calls (the implicit scheme keeps one per mesh): no allocation, and the start-of-step
+        powers θ*ᵐ and max(ēᵖ_n, 0)ⁿ, unchanged over the Newton iterations of a step, are not
+        evaluated again (:func:`.workspace._anchored_power`; the values agree with a fresh
+        workspace's to a few ulp). The result holds copies, not views, of its arrays.
 
     Returns
     -------
@@ -142,7 +150,16 @@ def return_mapping(f, state: MaterialState, T, dt: float, material: "JohnsonCook
     if not (np.ndim(dt) == 0 and np.isfinite(dt) and dt > 0):
         raise ValueError(f"dt must be a finite scalar > 0 [s], got {dt!r}")
     T = np.ascontiguousarray(np.broadcast_to(np.asarray(T, dtype=float), (n,)))
-    ws = ReturnMappingWorkspace(n, material, rate_dependent=rate_dependent, tol=tol, max_iter=max_iter)
+    kept = workspace is not None
+    if kept:
+        if not (workspace.n == n and workspace.material is material
+                and workspace.rate_dependent == bool(rate_dependent) and workspace.tol == float(tol)
+                and workspace.max_iter == int(max_iter)):
+            raise ValueError(f"workspace: built for {workspace.n} points and other options than this "
+                             f"call's {n} points (material, rate_dependent, tol, max_iter)")
+        ws = workspace
+    else:
+        ws = ReturnMappingWorkspace(n, material, rate_dependent=rate_dependent, tol=tol, max_iter=max_iter)
     eps_n = np.ascontiguousarray(state.eps_p)
     if trial_inputs_from_f(f, eps_n, np.ascontiguousarray(state.J), T, ws.prm, ws.det, ws.J,
                            ws.theta, ws.eps0):
@@ -161,12 +178,14 @@ def return_mapping(f, state: MaterialState, T, dt: float, material: "JohnsonCook
         raise RuntimeError(f"return_mapping: Δγ Newton did not converge for {failed} points "
                            f"in {max_iter} iterations")
     ws.complete(s, normal, tau)
+    out = (lambda a: a.copy()) if kept else (lambda a: a)   # a kept workspace is overwritten next call
     return ReturnMapping(
-        kirchhoff=tau, dev_kirchhoff=s, cauchy=sigma, state=MaterialState(be, eps, ws.J),
-        eps_p_rate=rate, heat_source=heat, flow_stress=ws.flow_stress, plastic=ws.plastic,
-        delta_gamma=ws.delta_gamma, normal=normal, mu_bar=ws.mu_bar, norm_s_trial=ws.norm_tr,
-        dsigma_deps=ws.dsigma_deps, dsigma_drate=ws.dsigma_drate, dt=float(dt),
-        plastic_power=ws.plastic_power, sweeps=ws.sweeps)
+        kirchhoff=tau, dev_kirchhoff=s, cauchy=sigma, state=MaterialState(be, eps, out(ws.J)),
+        eps_p_rate=rate, heat_source=heat, flow_stress=out(ws.flow_stress), plastic=out(ws.plastic),
+        delta_gamma=np.where(ws.plastic, ws.delta_gamma, 0.0) if kept else ws.delta_gamma, normal=normal, mu_bar=out(ws.mu_bar),
+        norm_s_trial=out(ws.norm_tr), dsigma_deps=out(ws.dsigma_deps),
+        dsigma_drate=out(ws.dsigma_drate), dt=float(dt), plastic_power=out(ws.plastic_power),
+        sweeps=ws.sweeps)
 
 
 def mixed_cauchy(result: ReturnMapping, p) -> np.ndarray:
@@ -178,8 +197,28 @@ def mixed_cauchy(result: ReturnMapping, p) -> np.ndarray:
     p : float or array_like, shape (n,)
         Pressure interpolated at the points [MPa], positive in tension.
     """
-    p = np.broadcast_to(np.asarray(p, dtype=float), result.J.shape)
-    return result.dev_kirchhoff / result.J[:, None] + p[:, None] * ONE4
+    p = np.ascontiguousarray(np.broadcast_to(np.asarray(p, dtype=float), result.J.shape))
+    out = np.empty_like(result.dev_kirchhoff)
+    mixed_cauchy_into(np.ascontiguousarray(result.dev_kirchhoff), np.ascontiguousarray(result.J), p, out)
+    return out
+
+
+@numba.njit(cache=True)
+def mixed_cauchy_row(s_dev, J, p, sigma, k):
+    """σ_k = s_k/J + p 1 for point k of (n, 4) arrays [xx, yy, xy, zz]: the one place the mixed
+    stress law is written (:func:`mixed_cauchy`, and the explicit passes through
+    :func:`pfem_skfem.integrators.explicit_kernels.mixed_cauchy_stress`)."""
+    sigma[k, 0] = s_dev[k, 0] / J + p
+    sigma[k, 1] = s_dev[k, 1] / J + p
+    sigma[k, 2] = s_dev[k, 2] / J
+    sigma[k, 3] = s_dev[k, 3] / J + p
+
+
+@numba.njit(cache=True)
+def mixed_cauchy_into(s_dev, J, p, sigma):
+    """σ = s/J + p 1 at every point into ``sigma`` (n, 4); ``J``, ``p`` (n,) [MPa]."""
+    for k in range(J.shape[0]):
+        mixed_cauchy_row(s_dev, J[k], p[k], sigma, k)
 
 
 def _guess_array(rate_guess, n: int) -> np.ndarray:
