@@ -14,9 +14,8 @@ its end, and its Python bookkeeping costs about half a factor solve per iteratio
   solution ``x = Z y`` costs no further solve;
 * x₀ = 0 (a Newton correction has no better start), one cycle of at most ``maxiter`` iterations, no
   restart: a system that needs more is better factorized afresh;
-* Arnoldi by modified Gram–Schmidt with one re-orthogonalization pass where the new vector lost
-  more than half its norm (Daniel, Gragg, Kaufman & Stewart 1976's criterion), the least-squares
-  problem by Givens rotations, whose last residual is ‖b − A x_j‖ in exact arithmetic.
+* Arnoldi by classical Gram–Schmidt applied twice (CGS2), the least-squares problem by Givens
+  rotations, whose last residual is ‖b − A x_j‖ in exact arithmetic.
 
 Saad & Schultz (1986) for the method; Saad, *Iterative Methods for Sparse Linear Systems* (2003),
 Algorithms 6.9 and 9.5.
@@ -80,17 +79,16 @@ def gmres_right(matvec: Callable[[np.ndarray], np.ndarray], psolve: Callable[[np
     while j < m:
         Z[j] = psolve(V[j])
         w = matvec(Z[j])
-        w_norm0 = float(np.linalg.norm(w))
-        for i in range(j + 1):
-            H[i, j] = float(V[i] @ w)
-            w -= H[i, j] * V[i]
+        # classical Gram–Schmidt twice (CGS2): two products with the basis per pass instead of
+        # 2(j+1) vector operations, as orthogonal as modified Gram–Schmidt with reorthogonalization
+        # (Giraud, Langou & Rozložník 2005)
+        Vj = V[: j + 1]
+        h = Vj @ w
+        w -= h @ Vj
+        h2 = Vj @ w
+        w -= h2 @ Vj
+        H[: j + 1, j] = h + h2
         w_norm = float(np.linalg.norm(w))
-        if w_norm < 0.5 * w_norm0:    # cancellation: orthogonalize once more
-            for i in range(j + 1):
-                c = float(V[i] @ w)
-                H[i, j] += c
-                w -= c * V[i]
-            w_norm = float(np.linalg.norm(w))
         H[j + 1, j] = w_norm
         # the earlier rotations on the new column, then the one that zeroes H[j+1, j]
         for i in range(j):
