@@ -49,8 +49,12 @@ VARIANTS: dict[str, tuple[str, dict, dict]] = {
                         "iteration (reuse_factorization)", {"implicit": {"krylov": False}}, {}),
     "full Newton": ("a factorization at every iteration",
                     {"implicit": {"krylov": False, "reuse_factorization": False}}, {}),
-    "GMRES": ("the scene as shipped: GMRES on the last factorization, factorized when GMRES needs "
-              "> 10 iterations (krylov)", {}, {}),
+    "GMRES": ("the scene as shipped: GMRES on the last factorization to η = 1e-2, factorized when "
+              "GMRES needs > 10 iterations, or after a solve of > 5 (krylov, krylov_rtol, krylov_refresh)",
+              {}, {}),
+    "GMRES, 1e-4, no refresh": ("GMRES as first shipped: to η = 1e-4 (the correction tolerance), factorized "
+                                "only when GMRES needs > 10 iterations",
+                                {}, {"krylov_rtol": None, "krylov_refresh": None}),
     "GMRES, zero start": ("GMRES, Newton started from ū = 0 (predictor \"zero\")",
                           {"implicit": {"predictor": "zero"}}, {}),
 }
@@ -408,9 +412,19 @@ def write(res: dict, folder: Path = RESULTS) -> None:
             f"* **GMRES on the last factorization** (the default now) keeps full Newton's iterations "
             f"({g['iterations_per_step']:.2f} per step) at {g['factorizations_per_step']:.2f} factorizations "
             f"per step instead of {f['factorizations_per_step']:.2f}, {g['krylov_per_step']:.1f} GMRES "
-            "iterations per step; on the paper's mesh (5.3k particles, "
-            "`benchmarks/bench_newton_linear.py`) 3.20 iterations and 0.45 factorizations per step.",
+            "iterations per step; the paper's mesh (5.3k particles) is measured by "
+            "`benchmarks/bench_newton_linear.py`.",
         ]
+        o = b.get("GMRES, 1e-4, no refresh")
+        if o:
+            lines += [
+                f"* **Its first version** (GMRES to η = 1e-4, factorized only when GMRES failed): "
+                f"{o['iterations_per_step']:.2f} Newton iterations, {o['factorizations_per_step']:.2f} "
+                f"factorizations and {o['krylov_per_step']:.1f} GMRES iterations per step. The forcing "
+                "term η = 1e-2 (`NewtonOptions.krylov_rtol`) stops GMRES once its residual is well below "
+                "the Newton iteration's own reduction, and `krylov_refresh = 5` renews factors that "
+                "have aged to more than 5 GMRES iterations a system.",
+            ]
     (folder / "newton_iterations.md").write_text("\n".join(lines) + "\n")
 
 
