@@ -88,7 +88,8 @@ PHASES = {
 
 
 #: the revision's schema file, newest layout first (``git show REV:path``)
-SCHEMA_FILES = ("pfem_skfem/cutting/scene/schema.py", "pfem_skfem/cutting/scene.py")
+SCHEMA_FILES = ("pfem_skfem/cutting/scene/schema.py", "pfem_skfem/cutting/scene_schema.py",
+                "pfem_skfem/cutting/scene.py")
 
 
 def _always(scene: dict) -> bool:
@@ -147,7 +148,10 @@ def revision_schema(rev: str, root: Path = ROOT) -> dict[str, set[str]]:
     for path in SCHEMA_FILES:
         res = subprocess.run(["git", "-C", str(root), "show", f"{rev}:{path}"], capture_output=True, text=True)
         if res.returncode == 0 and "SCHEMA" in res.stdout:
-            return schema_keys(res.stdout)
+            try:
+                return schema_keys(res.stdout)
+            except ValueError:        # the name only imported here (98e19cb's scene.py): the next file
+                continue
     raise SceneTranslationError(f"revision {rev} has no scene schema in {', '.join(SCHEMA_FILES)}")
 
 

@@ -52,7 +52,10 @@ def test_every_key_added_since_the_oldest_claimed_revision_has_a_record():
     assert added <= set(bench.SCENE_KEYS_ADDED), sorted(added - set(bench.SCENE_KEYS_ADDED))
 
 
-@pytest.mark.parametrize("rev, scheme", [(OLDEST, "explicit"), ("2efdf3c", "explicit"), ("2efdf3c", "implicit")])
+# 98e19cb: the revision issue 27 measures against (its schema in cutting/scene_schema.py, which its
+# scene.py only imports)
+@pytest.mark.parametrize("rev, scheme", [(OLDEST, "explicit"), ("2efdf3c", "explicit"), ("2efdf3c", "implicit"),
+                                         ("98e19cb", "explicit"), ("98e19cb", "implicit")])
 def test_the_translated_scene_has_only_the_revisions_keys_with_todays_values(rev, scheme):
     bench = _bench()
     schema = _schema(bench, rev)
