@@ -323,6 +323,7 @@ def measure(checkpoint: Path, scheme: str, steps: int, scene_path: Path | None =
         Fc, Ff = tool_forces(run.state.contact_force)
         counts = {k: None if v is None else (getattr(run.integrator, k) - v) / max(run.c.step - steps0, 1)
                   for k, v in counts0.items()}
+        factorization_ms = superlu_factorization_ms(run) if scheme == "implicit" else None
     phases = {k: {"cpu_ms": 1e3 * clock.cpu[k] / n, "wall_ms": 1e3 * clock.wall[k] / n}
               for k in PHASES[scheme] if k in clock.cpu}
     phases["other"] = {"cpu_ms": 1e3 * cpu / n - sum(v["cpu_ms"] for v in phases.values()),
@@ -334,7 +335,36 @@ def measure(checkpoint: Path, scheme: str, steps: int, scene_path: Path | None =
             "krylov_iterations_per_step": counts["krylov_iterations"],
             "particles": int(run.state.x.shape[0]), "triangles": int(run.triangles.shape[0]),
             "Fc_N_per_mm": float(Fc), "Ff_N_per_mm": float(Ff), "phases": phases, "timed": found,
+            "superlu_factorization_ms": factorization_ms,
             "package": str(Path(pfem_skfem.__file__).parent)}
+
+
+def superlu_factorization_ms(run, repeat: int = 3) -> float | None:
+    """CPU ms of one SuperLU factorization of the Newton matrix at the run's state (the yardstick
+    of issue 27: ``permc_spec="MMD_AT_PLUS_A"`` (its ordering included), SymmetricMode, diagonal
+    pivots, one thread; the median of
+    ``repeat``), or None where the code under test lacks the integrator internals it reads
+    (an older revision)."""
+    import numpy as np
+    import scipy.sparse.linalg as spla
+    try:
+        from pfem_skfem.fem import kinematics
+        integ, s = run.integrator, run.state
+        h = integ.step_size if np.isfinite(integ.step_size) else s.dt
+        F_n_inv = np.linalg.inv(kinematics.relative_deformation_gradient(integ.grads_X, s.x, integ.t))
+        ev = integ._evaluate(s, s.x, s.p, h, s.t + h, F_n_inv)
+        A = integ._tangent(ev, h).tocsc()
+    except Exception:                                    # not this revision's internals
+        return None
+    times = []
+    for _ in range(repeat):
+        c0 = time.process_time()
+        # diagonal pivots, as the project's SuperLU path (direct_solver._splu_factors): the u–p
+        # matrix is positive real; partial pivoting would undo the symmetric fill-reducing order
+        spla.splu(A, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0, relax=4, panel_size=4,
+                  options=dict(SymmetricMode=True))
+        times.append(1e3 * (time.process_time() - c0))
+    return sorted(times)[len(times) // 2]
 
 
 def _worker(args):
@@ -372,6 +402,9 @@ def _summary(m: dict) -> dict:
         "newton_iterations": im and im["newton_iterations"],
         "factorizations_per_step": im and im.get("factorizations_per_step"),
         "krylov_iterations_per_step": im and im.get("krylov_iterations_per_step"),
+        "superlu_factorization_ms": im and im.get("superlu_factorization_ms"),
+        "implicit_step_in_factorizations": im and im.get("superlu_factorization_ms") and (
+            im["cpu_ms_per_step"] / im["superlu_factorization_ms"]),
         "particles": (ex or im)["particles"],
         "triangles": (ex or im)["triangles"],
         "phases": {s: v["phases"] for s, v in m.items()},
@@ -402,6 +435,10 @@ def _table(cur: dict, base: dict | None, out=sys.stdout):
           f"{cur['newton_iterations']}" + (f" (baseline {base['newton_iterations']})" if base else "")
           + f", factorizations per step {cur.get('factorizations_per_step')}"
           + (f" (baseline {base.get('factorizations_per_step')})" if base else ""), file=out)
+    if cur.get("superlu_factorization_ms"):
+        print(f"one SuperLU factorization of the Newton matrix (MMD_AT_PLUS_A, SymmetricMode): "
+              f"{cur['superlu_factorization_ms']:.1f} ms CPU; the implicit step costs "
+              f"{cur['implicit_step_in_factorizations']:.2f} of them", file=out)
 
 
 def _baseline_scenes(rev: str, wt: Path, args) -> tuple[dict, list[str]]:
