@@ -189,7 +189,8 @@ def test_fused_step_kernels_equal_numpy_path(distorted_step):
     v_dir = np.array([1.0, -2.0, 0.0, 0.5])
     sigma, f_int = np.empty((t.shape[0], 4)), np.empty((nn, 2))
     a_new, v_new = np.empty((nn, 2)), np.empty((nn, 2))
-    explicit_kernels.explicit_node_pass(g, a, t, out["s"], ws.J, p_nodal, True, mass, body, v_half, dirs, v_dir,
+    explicit_kernels.explicit_node_pass(g, a, t, out["s"], ws.J, p_nodal, True, mass,
+                                        np.ascontiguousarray(np.broadcast_to(body, (nn, 2))), v_half, dirs, v_dir,
                                   dt, sigma, f_int, a_new, v_new)
     sigma_ref = mixed_cauchy(rm, p_nodal[t].mean(axis=1))
     f_ref = kinematics.internal_force(grads, areas, t, sigma_ref, nn)

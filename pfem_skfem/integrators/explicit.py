@@ -117,9 +117,11 @@ class ExplicitIntegrator(TimeIntegrator):
     energy_scale_floor : float, optional
         Lower bound (mJ, per mm of thickness) of the energy scale the balance is judged against
         (:meth:`.energy_balance.EnergyBalance.check`).
-    mass_scaling : float, optional
+    mass_scaling : float or ndarray of shape (nelem,), optional
         Factor f ≥ 1 on the lumped inertial mass (module docstring); 1 (default) is the
-        unscaled scheme, bit for bit.
+        unscaled scheme, bit for bit. One factor per element is variable mass scaling
+        (:func:`.mass_scaling.target_step_factors`): each element's density f_e ρ enters the
+        lumped mass, the weight stays physical per node.
 
     Raises
     ------
@@ -133,9 +135,13 @@ class ExplicitIntegrator(TimeIntegrator):
                  assembly: str = "kernels", energy_scale_floor: float = 0.0, mass_scaling: float = 1.0):
         if not dt > 0.0:
             raise ValueError(f"dt must be > 0, got {dt}")
-        if not mass_scaling >= 1.0:
-            raise ValueError(f"mass_scaling must be >= 1, got {mass_scaling}")
-        self.mass_scaling = float(mass_scaling)
+        f = np.asarray(mass_scaling, dtype=float)
+        if f.ndim not in (0, 1) or (f.ndim == 1 and f.shape != (problem.nelem,)) or not np.all(f >= 1.0):
+            raise ValueError(f"mass_scaling must be >= 1, a number or one per element "
+                             f"({problem.nelem}), got {mass_scaling if f.ndim == 0 else f.shape}")
+        #: the factor on the inertial density: a number, or one per element (variable mass
+        #: scaling, :mod:`.mass_scaling`)
+        self.mass_scaling = float(f) if f.ndim == 0 else np.ascontiguousarray(f)
         self.assembly = thermal_ops.check_assembly(assembly)
         self.problem = problem
         self._dt = float(dt)
@@ -146,16 +152,23 @@ class ExplicitIntegrator(TimeIntegrator):
         self.dV0 = problem.reference_volumes(state)
         # the inertial density fρ (f = 1: ρ itself, bit for bit); the heat capacity keeps ρc
         rho = problem.material.density * self.mass_scaling
-        # body force per unit of the scaled mass: fρ·(b/f) is the physical weight ρb
-        self._b_scaled = problem.body_force / self.mass_scaling
         # Lagrangian lumped mass: ρ dV₀/3 per vertex (row-sum of the consistent P1 mass)
         if self.assembly == "kernels":
-            self.mass = lumped_mass(self.dV0, t, rho, self.nnodes)
+            self.mass = (lumped_mass(self.dV0, t, rho, self.nnodes) if np.ndim(rho) == 0
+                         else kinematics.nodal_scalar_load(self.dV0, t, rho, self.nnodes))
         else:
             # bases on the start positions X; every form gets F = ∂x/∂X
             self.bases = particle_bases(state.x, t)
             self._grads_X = kinematics.element_gradients(state.x, t)[0]
             self.mass = forms.lumped_mass(self.bases, rho / state.material.J)[1]
+        # body force per unit of the scaled mass, per node: M_L·b_scaled is the physical weight
+        # (uniform f: fρ·(b/f) = ρb; per element: b times the node's physical over scaled mass)
+        if np.ndim(self.mass_scaling) == 0:
+            self._b_scaled = np.ascontiguousarray(np.broadcast_to(problem.body_force / self.mass_scaling,
+                                                                  (self.nnodes, 2)))
+        else:
+            m_phys = lumped_mass(self.dV0, t, problem.material.density, self.nnodes)
+            self._b_scaled = (m_phys / self.mass)[:, None] * problem.body_force[None, :]
         self.free = np.ones(2 * self.nnodes, dtype=bool)
         self.dir_dofs = problem.dirichlet_dofs()
         self.free[self.dir_dofs] = False
@@ -349,7 +362,7 @@ class ExplicitIntegrator(TimeIntegrator):
             sigma = rm.cauchy
         # 5. acceleration (Eq. 72)
         f_int = self._internal_force(x_new, sigma, F)
-        f_ext = self.mass[:, None] * self._b_scaled[None, :]
+        f_ext = self.mass[:, None] * self._b_scaled
         a_new = (f_ext - f_int) / self.mass[:, None]
         af = a_new.reshape(-1)
         af[self.dir_dofs] = 0.0
@@ -406,7 +419,7 @@ class ExplicitIntegrator(TimeIntegrator):
         T_new = self._heat_kernels(s.T, heat, h)
         # energy balance and NaN checks, u_{n+1}
         f_ext = self._f_ext_bufs[1] if self._f_ext_prev is self._f_ext_bufs[0] else self._f_ext_bufs[0]
-        np.multiply(self.mass[:, None], self._body_force[None, :], out=f_ext)
+        np.multiply(self.mass[:, None], self._body_force, out=f_ext)
         u_new = np.empty((nn, 2))
         dw_int, dw_ext, _, finite = kernels.explicit_energy_pass(
             x_new, s.x, s.u, f_int, self._f_int_prev, f_ext, self._f_ext_prev, self._dir_dofs,

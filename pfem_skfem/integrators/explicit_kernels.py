@@ -133,8 +133,9 @@ def explicit_node_pass(grads, areas, t, s_dev, J, p_nodal, mixed, mass, body_for
                        v_dir, h, sigma, f_int, a_out, v_out):
     """Mixed Cauchy stress σ = s/J + p̄ 1 (p̄ the centroid value of the nodal pressure; irreducible:
     ``sigma`` already holds τ/J), internal force P_u (:func:`~pfem_skfem.fem.kinematics.internal_force_into`),
-    acceleration a = M_L⁻¹ (f_ext − P_u) (Eq. 72, zero on prescribed DOFs) and v = v_half + h/2 a
-    (Eq. 73, prescribed DOFs ``v_dir``)."""
+    acceleration a = M_L⁻¹ (f_ext − P_u) (Eq. 72, zero on prescribed DOFs; f_ext = M_L b with
+    ``body_force`` b per node (nnodes, 2), the weight per unit of the lumped mass) and
+    v = v_half + h/2 a (Eq. 73, prescribed DOFs ``v_dir``)."""
     if mixed:
         mixed_cauchy_stress(t, s_dev, J, p_nodal, sigma)
     internal_force_into(grads, areas, t, sigma, f_int)
@@ -142,7 +143,7 @@ def explicit_node_pass(grads, areas, t, s_dev, J, p_nodal, mixed, mass, body_for
     for i in range(mass.shape[0]):
         m = mass[i]
         for k in range(2):
-            a_out[i, k] = (m * body_force[k] - f_int[i, k]) / m
+            a_out[i, k] = (m * body_force[i, k] - f_int[i, k]) / m
     af, vf, vhf = a_out.reshape(-1), v_out.reshape(-1), v_half.reshape(-1)
     for k in range(dir_dofs.shape[0]):
         af[dir_dofs[k]] = 0.0

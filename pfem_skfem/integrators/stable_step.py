@@ -26,7 +26,8 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from ..fem import (Problem, elastic_moduli, element_conductivity, element_gradients,
-                   element_stiffness, lumped_mass)
+                   element_stiffness)
+from ..fem.kinematics import nodal_scalar_load
 
 __all__ = ["StableStep", "stable_time_step", "element_max_frequency", "global_max_frequency",
            "thermal_stable_step"]
@@ -54,31 +55,35 @@ class StableStep:
     rule: str
 
 
-def _element_matrices(x: np.ndarray, t: np.ndarray, lam: float, mu: float, rho: float):
-    """Elastic P1 element stiffness (ne, 6, 6) [N/mm] and the lumped nodal mass ρA/3 (ne,) [t]."""
+def _element_matrices(x: np.ndarray, t: np.ndarray, lam: float, mu: float, rho):
+    """Elastic P1 element stiffness (ne, 6, 6) [N/mm] and the lumped nodal mass ρA/3 (ne,) [t];
+    ``rho`` a number or one density per element (t/mm³)."""
     grads, areas = element_gradients(x, t)
     areas = np.abs(areas)
     K = element_stiffness(grads, areas, elastic_moduli(lam, mu, t.shape[0]))
     return K, rho * areas / 3.0
 
 
-def element_max_frequency(x: np.ndarray, t: np.ndarray, lam: float, mu: float, rho: float) -> np.ndarray:
-    """Largest eigenfrequency ω (rad/s) of every P1 element with row-sum lumped mass ρA/3 per node."""
+def element_max_frequency(x: np.ndarray, t: np.ndarray, lam: float, mu: float, rho) -> np.ndarray:
+    """Largest eigenfrequency ω (rad/s) of every P1 element with row-sum lumped mass ρA/3 per node
+    (``rho`` a number or (nelem,), t/mm³)."""
     K, m = _element_matrices(x, t, lam, mu, rho)
     eig_max = np.linalg.eigvalsh(K / m[:, None, None])[:, -1]
     return np.sqrt(np.maximum(eig_max, 0.0))
 
 
-def global_max_frequency(x: np.ndarray, t: np.ndarray, lam: float, mu: float, rho: float) -> float:
+def global_max_frequency(x: np.ndarray, t: np.ndarray, lam: float, mu: float, rho) -> float:
     """Largest eigenfrequency ω (rad/s) of the assembled elastic K with lumped mass (free body:
-    supports only lower it, so this bounds the supported mesh from above)."""
+    supports only lower it, so this bounds the supported mesh from above); ``rho`` a number or
+    one density per element (t/mm³)."""
     K_e, _ = _element_matrices(x, t, lam, mu, rho)
     n = x.shape[0]
     dofs = np.stack([2 * t, 2 * t + 1], axis=2).reshape(-1, 6)
     rows = np.repeat(dofs, 6, axis=1).ravel()
     cols = np.tile(dofs, (1, 6)).ravel()
     K = sp.csr_matrix((K_e.ravel(), (rows, cols)), shape=(2 * n, 2 * n))
-    m = lumped_mass(np.abs(element_gradients(x, t)[1]), t, rho, n)
+    rho_e = np.ascontiguousarray(np.broadcast_to(np.asarray(rho, dtype=float), (t.shape[0],)))
+    m = nodal_scalar_load(np.abs(element_gradients(x, t)[1]), t, rho_e, n)
     d = 1.0 / np.sqrt(np.repeat(m, 2))
     A = sp.diags(d) @ K @ sp.diags(d)
     # a fixed start vector: without one ARPACK seeds itself from OS entropy, and the step (hence
@@ -103,20 +108,30 @@ def stable_time_step(problem: Problem, x: np.ndarray, cfl: float = 0.8, rule: st
         (the conservative element bound).
     mass_scaling
         Factor f ≥ 1 on the inertial mass (the explicit integrator's ``mass_scaling``): the
-        density of every estimate is f·ρ (t/mm³), so each step is √f times the unscaled one.
+        density of every estimate is f·ρ (t/mm³), so each step is √f times the unscaled one. One
+        factor per element (nelem,) for variable mass scaling (:mod:`.mass_scaling`): Eq. 69 is
+        then taken element by element, C·l_e/√(E/(f_e ρ)) with l_e the element's shortest edge,
+        and the eigenvalue bounds see each element's density.
     """
     if not 0.0 < cfl <= 1.0:
         raise ValueError(f"cfl must lie in (0, 1], got {cfl}")
     if rule not in ("min", "paper", "element", "global"):
         raise ValueError(f"rule must be 'min', 'paper', 'global' or 'element', got {rule!r}")
-    if not mass_scaling >= 1.0:
-        raise ValueError(f"mass_scaling must be >= 1, got {mass_scaling}")
-    mat = problem.material
-    rho = mat.density * mass_scaling
+    f = np.asarray(mass_scaling, dtype=float)
     t = problem.triangles
+    if f.ndim not in (0, 1) or (f.ndim == 1 and f.shape != (t.shape[0],)) or not np.all(f >= 1.0):
+        raise ValueError(f"mass_scaling must be >= 1 (a number or one per element), got "
+                         f"{mass_scaling if f.ndim == 0 else 'an array of min ' + str(f.min())}")
+    mat = problem.material
+    rho = mat.density * (float(f) if f.ndim == 0 else f)
     edges = np.concatenate([t[:, [0, 1]], t[:, [1, 2]], t[:, [2, 0]]])
-    l_min = float(np.min(np.linalg.norm(x[edges[:, 0]] - x[edges[:, 1]], axis=1)))
-    h_paper = cfl * l_min / np.sqrt(mat.E / rho)
+    lengths = np.linalg.norm(x[edges[:, 0]] - x[edges[:, 1]], axis=1)
+    l_min = float(np.min(lengths))
+    if f.ndim == 0:
+        h_paper = cfl * l_min / np.sqrt(mat.E / rho)
+    else:                                   # Eq. 69 element by element, each at its own density
+        l_e = lengths.reshape(3, -1).min(axis=0)
+        h_paper = float(cfl * np.min(l_e * np.sqrt(rho / mat.E)))
     omega = element_max_frequency(x, t, mat.lame_lambda, mat.mu, rho)
     h_elem = cfl * 2.0 / float(omega.max())
     h_glob = cfl * 2.0 / global_max_frequency(x, t, mat.lame_lambda, mat.mu, rho)

@@ -1,0 +1,144 @@
+"""Variable mass scaling to a target step (issue 28 item 2, :mod:`pfem_skfem.integrators.mass_scaling`):
+the factors do what they say (the element bound of the scaled mesh is k times the unscaled one,
+elements already above the target untouched), the step grows by at most k and stays a stability
+limit, the weight stays physical, momentum is the scaled mass's, and k = 1 is the unscaled scheme
+bit for bit. Elastic steel strip with a patch 4× finer in x, mixed and nodal-pressure elements."""
+
+import numpy as np
+import pytest
+from scipy.spatial import Delaunay
+
+from pfem_skfem.fem import Dirichlet, Problem, State, lumped_mass
+from pfem_skfem.integrators import ExplicitIntegrator, NumericalFailure, stable_time_step
+from pfem_skfem.integrators.mass_scaling import added_mass_report, target_step_factors
+from pfem_skfem.integrators.stable_step import element_max_frequency
+from pfem_skfem.material import AISI_4340
+
+ELASTIC = AISI_4340.replace(A=1e9, B=0.0, C=0.0)
+DX = 0.25
+
+
+def _strip():
+    xs = np.concatenate([np.arange(0, 2.0, DX), np.arange(2.0, 3.0, DX / 4), np.arange(3.0, 10.0 + 1e-9, DX)])
+    X, Y = np.meshgrid(xs, np.array([0.0, 0.25, 0.5]))
+    pts = np.stack([X.ravel(), Y.ravel()], 1)
+    tri = Delaunay(pts).simplices
+    a = pts[tri]
+    d = (a[:, 1, 0] - a[:, 0, 0]) * (a[:, 2, 1] - a[:, 0, 1]) - (a[:, 2, 0] - a[:, 0, 0]) * (a[:, 1, 1] - a[:, 0, 1])
+    tri[d < 0] = tri[d < 0][:, [0, 2, 1]]
+    return pts, np.ascontiguousarray(tri)
+
+
+def _problem(pts, tri, formulation="mixed", v0=100.0, body_force=(0.0, 0.0)):
+    left = np.flatnonzero(pts[:, 0] < 1e-9)
+    rollers = np.flatnonzero((pts[:, 1] < 1e-9) | (pts[:, 1] > 0.5 - 1e-9))
+    return Problem(tri, ELASTIC, formulation=formulation, thermal=False, rate_dependent=False,
+                   body_force=np.array(body_force),
+                   dirichlet=(Dirichlet(left, 0, velocity=v0), Dirichlet(rollers, 1, velocity=0.0)))
+
+
+def test_factors_lift_the_element_bound_by_k_and_leave_large_elements_alone():
+    pts, tri = _strip()
+    prob = _problem(pts, tri)
+    mat = ELASTIC
+    dt_e = 0.8 * 2.0 / element_max_frequency(pts, tri, mat.lame_lambda, mat.mu, mat.density)
+    for k in (1.0, 2.0, 4.0):
+        f = target_step_factors(prob, pts, k)
+        scaled = dt_e * np.sqrt(f)
+        # every element reaches the target k·min Δt_e; none is pushed past it but those above it
+        assert scaled.min() == pytest.approx(k * dt_e.min(), rel=1e-12)
+        assert np.all(scaled >= k * dt_e.min() * (1 - 1e-12))
+        assert np.all(f[dt_e >= k * dt_e.min()] == 1.0)
+        cx = pts[tri][:, :, 0].mean(axis=1)
+        fine = (cx > 2.0) & (cx < 3.0)
+        if k == 2.0:
+            # the patch elements (4x finer in x, their bound ~3x below the coarse ones') are the
+            # scaled ones at k = 2; the coarse mesh keeps f = 1
+            assert np.all(f[~fine] == 1.0) and np.all(f[fine] > 1.0)
+    assert np.array_equal(target_step_factors(prob, pts, 1.0), np.ones(tri.shape[0]))
+    with pytest.raises(ValueError, match="mass_scaling_target_step must be >= 1"):
+        target_step_factors(prob, pts, 0.5)
+
+
+@pytest.mark.parametrize("formulation", ["mixed", "nodal_pressure"])
+def test_the_scaled_step_is_a_stability_limit(formulation):
+    """With k = 4 the global bound grows by at most k (measured 3.91: the patch sets the
+    unscaled step); the scheme runs stable at the scaled step, and the same step without the
+    scaling blows up (the energy check stops it). The bound stays a real limit of the scaled
+    mesh: twice it blows up too (measured: stable to 1.6×, unstable from 2×, as on the
+    unscaled mesh, where the projected pressure's bulk stiffness is below the bound's)."""
+    pts, tri = _strip()
+    prob = _problem(pts, tri, formulation)
+    s0 = State.initial(pts, tri.shape[0], 293.0)
+    plain = stable_time_step(prob, pts)
+    f = target_step_factors(prob, pts, 4.0)
+    scaled = stable_time_step(prob, pts, mass_scaling=f)
+    assert 2.0 * plain.global_ < scaled.global_ <= 4.0 * plain.global_ * (1 + 1e-9)
+    assert scaled.element == pytest.approx(4.0 * plain.element, rel=1e-12)
+    T = 6.0 / np.sqrt((ELASTIC.kappa + 4 * ELASTIC.mu / 3) / ELASTIC.density)
+    states = ExplicitIntegrator(prob, s0, scaled.used, mass_scaling=f).advance(s0, T)
+    assert np.all(np.isfinite(states[-1].v)) and np.abs(states[-1].v).max() < 10 * 100.0
+    with pytest.raises(NumericalFailure):
+        ExplicitIntegrator(prob, s0, scaled.used).advance(s0, T)
+    with pytest.raises(NumericalFailure):
+        ExplicitIntegrator(prob, s0, 2.0 * scaled.global_ / 0.8, mass_scaling=f).advance(s0, T)
+
+
+def test_k_one_is_the_unscaled_scheme_bit_for_bit_and_the_weight_stays_physical():
+    pts, tri = _strip()
+    g = (0.0, -9.81e3)                  # mm/s²
+    prob = _problem(pts, tri, v0=0.0, body_force=g)
+    s0 = State.initial(pts, tri.shape[0], 293.0)
+    h = stable_time_step(prob, pts).used
+    a = ExplicitIntegrator(prob, s0, h)
+    b = ExplicitIntegrator(prob, s0, h, mass_scaling=np.ones(tri.shape[0]))
+    sa, sb = a.advance(s0, 50 * h)[-1], b.advance(s0, 50 * h)[-1]
+    for name in ("x", "v", "a", "p", "stress"):
+        assert np.array_equal(getattr(sa, name), getattr(sb, name)), name
+    # per-element factors: the lumped mass is the scaled one, the weight Σ M_L b_scaled the physical
+    f = target_step_factors(prob, pts, 4.0)
+    c = ExplicitIntegrator(prob, s0, h, mass_scaling=f)
+    dV0 = prob.reference_volumes(s0)
+    m_phys = lumped_mass(dV0, tri, ELASTIC.density, pts.shape[0])
+    assert c.mass.sum() == pytest.approx(float((ELASTIC.density * f * dV0).sum()), rel=1e-12)
+    weight = (c.mass[:, None] * c._b_scaled).sum(axis=0)
+    assert weight == pytest.approx(m_phys.sum() * np.array(g), rel=1e-12, abs=1e-30)
+    with pytest.raises(ValueError, match="mass_scaling must be >= 1"):
+        ExplicitIntegrator(prob, s0, h, mass_scaling=np.full(tri.shape[0], 0.5))
+    with pytest.raises(ValueError, match="one per element"):
+        ExplicitIntegrator(prob, s0, h, mass_scaling=np.ones(3))
+
+
+def test_free_body_conserves_the_scaled_momentum():
+    """No supports, no body force, an initial velocity field: Σ M_L v (the scaled mass's
+    momentum, the quantity central differences conserve with any lumped mass) stays to round-off."""
+    pts, tri = _strip()
+    prob = Problem(tri, ELASTIC, formulation="mixed", thermal=False, rate_dependent=False)
+    s0 = State.initial(pts, tri.shape[0], 293.0)
+    # a rigid spin plus a smooth stretching mode (white noise would put most of the energy in
+    # the mesh's highest modes, where the trapezoidal work of the energy check is inexact)
+    xc = pts - pts.mean(axis=0)
+    s0.v[:, 0] = -50.0 * xc[:, 1] + 20.0 * np.sin(np.pi * pts[:, 0] / 10.0)
+    s0.v[:, 1] = 50.0 * xc[:, 0] + 10.0
+    f = target_step_factors(prob, pts, 4.0)
+    st = ExplicitIntegrator(prob, s0, stable_time_step(prob, pts, mass_scaling=f).used, mass_scaling=f)
+    p0 = (st.mass[:, None] * s0.v).sum(axis=0)
+    s = st.advance(s0, 200 * st.step_size)[-1]
+    p1 = (st.mass[:, None] * s.v).sum(axis=0)
+    scale = (st.mass[:, None] * np.abs(s0.v)).sum()
+    assert np.max(np.abs(p1 - p0)) <= 1e-12 * scale
+
+
+def test_added_mass_report_says_how_much_and_where():
+    pts, tri = _strip()
+    prob = _problem(pts, tri)
+    s0 = State.initial(pts, tri.shape[0], 293.0)
+    dV0 = prob.reference_volumes(s0)
+    f = target_step_factors(prob, pts, 2.0)
+    rep = added_mass_report(prob, dV0, f, pts, lambda c: (c[:, 0] > 2.0) & (c[:, 0] < 3.0))
+    added = float(((f - 1.0) * ELASTIC.density * dV0).sum())
+    assert rep["added_mass_t_per_mm"] == pytest.approx(added, rel=1e-12)
+    assert rep["added_fraction"] == pytest.approx(added / float((ELASTIC.density * dV0).sum()), rel=1e-12)
+    assert rep["added_near_tool_fraction"] == pytest.approx(1.0)      # all of it in the patch
+    assert rep["scaled_elements"] == int(np.count_nonzero(f > 1.0)) > 0
+    assert rep["max_factor"] == pytest.approx(float(f.max()))
