@@ -123,6 +123,10 @@ SCENE_KEYS_ADDED = {
     ("implicit", "krylov"): (("implicit",), "control", None, _always),
     # single-step central differences are what every revision before the key does
     ("explicit", "subcycling"): (("explicit",), "model", False, _always),
+    ("explicit", "mass_scaling_target_step"): (("explicit",), "model", 1.0, _always),
+    ("explicit", "mass_scaling_force_limit"): (
+        ("explicit",), "control", None,
+        lambda sc: sc.get("explicit", {}).get("mass_scaling_target_step", 1.0) != 1.0),
 }
 
 

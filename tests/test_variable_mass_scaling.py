@@ -142,3 +142,70 @@ def test_added_mass_report_says_how_much_and_where():
     assert rep["added_near_tool_fraction"] == pytest.approx(1.0)      # all of it in the patch
     assert rep["scaled_elements"] == int(np.count_nonzero(f > 1.0)) > 0
     assert rep["max_factor"] == pytest.approx(float(f.max()))
+
+
+# ----------------------------------------------------------------------------- in a cut
+
+
+def _cut(travel, **explicit):
+    from pfem_skfem.cutting import demo_scene_path, load_scene
+    return load_scene(demo_scene_path(), "explicit").replace(
+        cut={"travel_mm": travel}, output={"plots": False, "steady_window_mm": None}, explicit=explicit)
+
+
+def test_a_cut_with_a_target_step_takes_fewer_steps_and_reports_the_added_mass(tmp_path):
+    """Demo cut (10 m/s, explicit) over 0.03 mm with k = 4 against k = 1: fewer steps by more than
+    2 (the step grows by up to k; the global bound decides), the summary names the added mass, its
+    share of the body's and the share of it near the tool (the elements below the target are the
+    whole cut layer on the demo's mesh, uniform there, so a tenth of it is near the tip: the
+    report says where, it does not assume). A chip-kinetic limit of 1e-12 stops it by name, as it
+    stops a uniformly scaled run."""
+    import json
+    from pfem_skfem.cutting import CuttingRun, RunFailure
+    plain = CuttingRun(_cut(0.03), tmp_path / "plain", progress=False).run()
+    scaled = CuttingRun(_cut(0.03, mass_scaling_target_step=4.0), tmp_path / "k4", progress=False).run()
+    assert plain["status"] == scaled["status"] == "completed"
+    assert scaled["steps"] * 2 < plain["steps"]
+    var = scaled["inertia"]["variable"]
+    assert var["target_step"] == 4.0 and var["force_limit"] == 0.01
+    last = var["last_mesh"]
+    assert 0.0 < last["added_fraction"] < 15.0 and last["scaled_elements"] > 0
+    assert 1.0 < last["max_factor"] <= 16.0 * (1 + 1e-9)
+    assert 0.0 < last["added_near_tool_fraction"] < 1.0
+    assert "variable" not in plain["inertia"]
+    with pytest.raises(RunFailure, match=r"chip inertia.*mass_scaling_target_step = 4"):
+        # 0.05 mm: the first chip particles appear near 0.03 mm (test_mass_scaling.py)
+        CuttingRun(_cut(0.05, mass_scaling_target_step=4.0, mass_scaling_kinetic_limit=1e-12),
+                   tmp_path / "stopped", progress=False).run()
+    summary = json.loads((tmp_path / "stopped" / "summary.json").read_text())
+    assert summary["status"].startswith("failed: chip inertia")
+
+
+def test_the_added_inertia_guard_judges_the_mean_force_of_the_added_mass():
+    """inertia_guard.added_inertia_ratio on a stub run: Δm = 1e-9 t at two nodes whose velocity
+    grew by (1000, 0) mm/s over 1e-6 s: a mean force 2e-9 · 1e9 = 2 N/mm against a tool force of
+    (150, 50) N/mm gives q = 2/158.1; the check records it past one depth of cut and stops above
+    the limit, by name."""
+    from types import SimpleNamespace
+    from pfem_skfem.cutting.run import inertia_guard
+    from pfem_skfem.cutting.run.checkpoint import Counters
+    from pfem_skfem.integrators import NumericalFailure
+
+    n = 4
+    v0 = np.zeros((n, 2))
+    s = State.initial(np.zeros((n, 2)), 0, 293.0)
+    s.t, s.v = 1e-6, v0.copy()
+    s.v[:2, 0] = 1000.0
+    # the tool force: contact forces whose sums are F_c = 150, F_f = 50 (tool_forces' sign convention)
+    from pfem_skfem.contact import tool_forces
+    cf = np.zeros((n, 2))
+    cf[0] = (-150.0, -50.0)
+    Fc, Ff = tool_forces(cf)
+    run = SimpleNamespace(added_mass_start=(0.0, v0, np.array([1e-9, 1e-9, 0.0, 0.0])))
+    s.contact_force = cf
+    q = inertia_guard.added_inertia_ratio(run, s)
+    assert q == pytest.approx(2.0 / np.hypot(Fc, Ff), rel=1e-12)
+    assert abs(Fc) == pytest.approx(150.0) and abs(Ff) == pytest.approx(50.0)
+    # no time on the mesh yet, or another mesh's start: nothing to judge
+    assert inertia_guard.added_inertia_ratio(SimpleNamespace(added_mass_start=(1e-6, v0, np.ones(n))), s) == 0.0
+    assert inertia_guard.added_inertia_ratio(SimpleNamespace(added_mass_start=None), s) == 0.0

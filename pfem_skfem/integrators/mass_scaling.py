@@ -11,8 +11,9 @@ below a target up to the density that reaches it, ρ_e ← f_e ρ with
 Δt_e = C · 2/ω_e the element's own bound (its largest eigenfrequency with lumped mass, Irons), so
 the element bound of the scaled mesh is k times the unscaled one and the step the scheme takes
 (the global bound of :func:`.stable_step.stable_time_step` with the scaled masses) grows by up to
-k. The added mass sits in the small elements: those at the tool tip, where the chip forms, so its
-inertia acts where the cutting force forms. What it costs there is the run's to watch
+k. The added mass sits in the elements below the target: on a cutting mesh the tip's refinement,
+where the chip forms, and wherever the mesh is as fine (a cut layer of uniform spacing: all of
+it), so its inertia acts where the cutting force forms. What it costs there is the run's to watch
 (``cutting/run/inertia_guard.py``: the chip's kinetic energy, and the added mass's inertial force
 against the cutting force); :func:`added_mass_report` says how much was added and where.
 

@@ -83,6 +83,9 @@ cfl = 0.8                         # C of Eq. 69, in (0, 1]
 time_step_rule = "min"            # "min" of paper (Eq. 69) and global estimates, "paper", "global" or "element"
 mass_scaling = 1.0                # factor f on the inertial (lumped) mass, in [1, 1e4]; the step grows by sqrt(f), rho*c stays; explicit only (paper: none)
 mass_scaling_kinetic_limit = 0.01 # with mass_scaling > 1: stop when the chip's kinetic energy exceeds this fraction of the internal energy, in (0, 1]
+mass_scaling_target_step = 1.0    # variable mass scaling: every element's stable step lifted to >= k times the mesh's smallest by its density, in [1, 100]; 1 = none; explicit only
+mass_scaling_force_limit = 0.01   # with mass_scaling_target_step > 1: stop when the added mass's inertial force exceeds this fraction of the cutting force, in (0, 1]
+subcycling = false                # true: each element at its own class's step dt*2^k (nodal_pressure/irreducible only); false = single step
 
 [implicit]
 steps_per_mm = 2500               # time steps per mm of tool travel (paper Table 3: 2500)

@@ -125,8 +125,11 @@ def estimate(scene: Scene, scheme: str | None = None) -> Estimate:
         problem = Problem(tri, scene.material(), formulation=scene.scheme.formulation,
                           thermal=scene.physics.thermal, rate_dependent=scene.physics.rate_dependent)
         ex = scene.explicit
-        dt = stable_time_step(problem, state.x, cfl=ex.cfl, rule=ex.time_step_rule,
-                              mass_scaling=ex.mass_scaling).used
+        f = ex.mass_scaling
+        if ex.mass_scaling_target_step > 1.0:
+            from ...integrators.mass_scaling import target_step_factors
+            f = f * target_step_factors(problem, state.x, ex.mass_scaling_target_step, ex.cfl)
+        dt = stable_time_step(problem, state.x, cfl=ex.cfl, rule=ex.time_step_rule, mass_scaling=f).used
     else:
         dt = scene.derived.implicit_dt
     pred = predict(scene, nominal_calibration(scheme, n, dt))

@@ -104,7 +104,9 @@ def predict(scene, cal: Calibration) -> Prediction:
     if cal.scheme == "explicit":
         c = math.sqrt(mat.E / mat.density)                        # mm/s
         f = scene.explicit.mass_scaling
-        dt = min(cal.dt_s, K_DT * scene.explicit.cfl * h / c * math.sqrt(f))
+        # variable mass scaling lifts the h_min-limited step by up to k (integrators/mass_scaling.py)
+        k = scene.explicit.mass_scaling_target_step
+        dt = min(cal.dt_s, K_DT * scene.explicit.cfl * h / c * math.sqrt(f) * k)
         steps = math.ceil(T / (scene.derived.speed * dt) * (1 - 1e-12))
     else:
         steps = math.ceil(scene.implicit.steps_per_mm * T * (1 - 1e-12))

@@ -79,6 +79,14 @@ class Counters:
     inertia_peak_travel_mm: float | None = None
     inertia_peak_chip_ke_mJ: float = 0.0
     inertia_peak_internal_mJ: float = 0.0
+    #: variable mass scaling (:mod:`.inertia_guard`): the peak of the added mass's inertial force
+    #: over the cutting force, the travel (mm) where it was seen; the last mesh's added-mass
+    #: report (:func:`~pfem_skfem.integrators.mass_scaling.added_mass_report`) and the largest
+    #: added share of the body's mass over the meshes
+    added_inertia_peak_ratio: float = 0.0
+    added_inertia_peak_travel_mm: float | None = None
+    added_mass: dict | None = None
+    added_mass_peak_fraction: float = 0.0
     #: rows of forces.csv logged so far (None in checkpoints written before it was counted)
     force_rows: int | None = None
     #: the run's changes of scheme: ``{"at_travel_mm", "at_step", "from", "to", "why"}`` each (an

@@ -38,7 +38,7 @@ import numpy as np
 
 from ...io import ForceLog, VTKSeries, frame_fields, plot_fields, plot_forces, write_summary, write_vtu
 from ...contact import tool_forces
-from ...fem import State
+from ...fem import State, lumped_mass
 from ...integrators import CarriedIncrement, NumericalFailure
 from ...pfem import RemeshCadence
 from . import checkpoint
@@ -223,6 +223,16 @@ class CuttingRun:
                                     self.c.tool_work_mJ)
         self.problem, self.boundary, self.integrator, self.stable = (
             m.problem, m.boundary, m.integrator, m.stable)
+        self.added_mass_start = None
+        if m.added_mass is not None:
+            # variable mass scaling: what this mesh added and where, the largest share so far, and
+            # the start (t, v, Δm per node) the guard's mean added inertia is taken from
+            self.c.added_mass = m.added_mass
+            self.c.added_mass_peak_fraction = max(self.c.added_mass_peak_fraction,
+                                                  m.added_mass["added_fraction"])
+            m_phys = lumped_mass(self.problem.reference_volumes(self.state), self.triangles,
+                                 self.material.density, self.state.x.shape[0])
+            self.added_mass_start = (self.state.t, self.state.v.copy(), self.integrator.mass - m_phys)
 
     @property
     def travel(self) -> float:

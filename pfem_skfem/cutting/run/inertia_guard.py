@@ -27,7 +27,23 @@ run with r ≤ 0.011 changed the forces or the chip beyond noise, r = 0.03 moved
 validation/results/mass_scaling.md). A stop, not a warning: such a run's forces are the
 artificial inertia's, a null result.
 
-Units: mJ (= N·mm) per mm of thickness, mm, t/mm³.
+Variable mass scaling (``[explicit] mass_scaling_target_step = k``, :mod:`pfem_skfem.integrators.mass_scaling`)
+adds mass where the elements are below the target: the tip's refinement, where the chip turns
+and the forces form, and on a mesh uniform in the cut layer the cut layer itself. The chip's
+kinetic energy sees the part that moves with the chip; a second measure judges what the added
+mass takes from the tool force, its mean inertial force against it,
+
+    q = |Σ_i Δm_i (v_i − v_i⁰)| / (t − t⁰) / |F|,   Δm_i = m_i − ρ dV₀/3,
+
+over the life of the current mesh (t⁰, v⁰ its start): with central differences Σ_n Δm a_n Δt is
+exactly Δm (v − v⁰), so this is the time average of the force that accelerates the mass the
+physics does not have, Σ Δm a — whose value at one step is dominated by the tip's oscillation and
+the contact corrections, zero-mean noise that does not reach the mean tool force F = (F_c, F_f).
+:func:`check` records its peak and stops the run (kind ``"inertia"``) when q exceeds
+``[explicit] mass_scaling_force_limit`` (default 0.01), from the travel of one depth of cut on
+(before it, the tool force is still building up from zero and q has no meaning).
+
+Units: mJ (= N·mm) per mm of thickness, mm, t/mm³, N/mm.
 """
 
 from __future__ import annotations
@@ -47,7 +63,10 @@ def chip_kinetic_ratio(run, s: State) -> tuple[float, float, float]:
     sc = run.scene
     f = sc.explicit.mass_scaling if run.scheme == "explicit" else 1.0
     n = s.x.shape[0]
-    m = lumped_mass(run.problem.reference_volumes(s), run.triangles, f * run.material.density, n)
+    if run.scheme == "explicit" and sc.explicit.mass_scaling_target_step > 1.0:
+        m = run.integrator.mass          # per-element factors: the integrator's own lumped mass
+    else:
+        m = lumped_mass(run.problem.reference_volumes(s), run.triangles, f * run.material.density, n)
     ke_node = 0.5 * m * np.einsum("ij,ij->i", s.v, s.v)
     chip = chip_particles(s.x, run.x0, sc.workpiece.height_mm, sc.cut.depth_mm)
     ke_chip = float(ke_node[chip].sum())
@@ -72,13 +91,45 @@ def check(run, s: State) -> float:
         c.inertia_peak_ratio, c.inertia_peak_travel_mm = r, travel
         c.inertia_peak_chip_ke_mJ, c.inertia_peak_internal_mJ = ke_chip, e_int
     ex = run.scene.explicit
-    f, limit = ex.mass_scaling, ex.mass_scaling_kinetic_limit
-    if run.scheme == "explicit" and f > 1.0 and r > limit:
+    f, k, limit = ex.mass_scaling, ex.mass_scaling_target_step, ex.mass_scaling_kinetic_limit
+    scaled = run.scheme == "explicit" and (f > 1.0 or k > 1.0)
+    if scaled and r > limit:
+        knobs = " and ".join(([f"[explicit] mass_scaling = {f:g}"] if f > 1.0 else [])
+                             + ([f"mass_scaling_target_step = {k:g}"] if k > 1.0 else []))
         raise NumericalFailure(
             f"chip inertia: the chip's kinetic energy {ke_chip:.3e} mJ is {r:.3g} of the internal "
             f"energy {e_int:.3e} mJ at {travel:.4g} mm of travel, above [explicit] "
-            f"mass_scaling_kinetic_limit = {limit:g} with [explicit] mass_scaling = {f:g}: the "
-            f"result would be the artificial inertia's; lower mass_scaling", kind="inertia",
+            f"mass_scaling_kinetic_limit = {limit:g} with {knobs}: the result would be the "
+            f"artificial inertia's; lower the scaling", kind="inertia",
             step=s.step, time=s.t, last_good=s)
+    if run.scheme == "explicit" and k > 1.0:
+        q = added_inertia_ratio(run, s)
+        if travel >= run.scene.cut.depth_mm:
+            if q > c.added_inertia_peak_ratio:
+                c.added_inertia_peak_ratio, c.added_inertia_peak_travel_mm = q, travel
+            if q > ex.mass_scaling_force_limit:
+                raise NumericalFailure(
+                    f"added-mass inertia: the mass variable mass scaling added "
+                    f"([explicit] mass_scaling_target_step = {k:g}) takes a mean inertial force "
+                    f"of {q:.3g} of the tool force at {travel:.4g} mm of travel, above "
+                    f"[explicit] mass_scaling_force_limit = {ex.mass_scaling_force_limit:g}: the "
+                    f"forces would be the artificial mass's; lower mass_scaling_target_step",
+                    kind="inertia", step=s.step, time=s.t, last_good=s)
     return r
 
+
+def added_inertia_ratio(run, s: State) -> float:
+    """q of state ``s`` over the life of the run's current mesh (module docstring): the mean
+    inertial force of the added mass over the tool force's magnitude; 0 before the mesh has
+    advanced, ∞ while the tool force is zero and the added mass is accelerated."""
+    from ...contact import tool_forces
+
+    start = getattr(run, "added_mass_start", None)
+    if start is None or start[1].shape != s.v.shape or not s.t > start[0]:
+        return 0.0
+    t0, v0, dm = start
+    f_add = np.hypot(*(dm[:, None] * (s.v - v0)).sum(axis=0)) / (s.t - t0)
+    F = float(np.hypot(*tool_forces(s.contact_force)))
+    if f_add == 0.0:
+        return 0.0
+    return float(f_add / F) if F > 0.0 else float("inf")

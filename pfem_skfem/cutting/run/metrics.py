@@ -77,9 +77,18 @@ def inertia(c: Counters, explicit, scheme: str) -> dict:
     the internal energy there (mJ); ``explicit`` is the scene's ``[explicit]`` section
     (:class:`~pfem_skfem.cutting.scene.sections.ExplicitSection`)."""
     f = explicit.mass_scaling if scheme == "explicit" else 1.0
-    return {"mass_scaling": f, "kinetic_limit": explicit.mass_scaling_kinetic_limit if f > 1.0 else None,
-            "peak_chip_kinetic_ratio": c.inertia_peak_ratio, "peak_travel_mm": c.inertia_peak_travel_mm,
-            "peak_chip_kinetic_mJ": c.inertia_peak_chip_ke_mJ, "peak_internal_mJ": c.inertia_peak_internal_mJ}
+    k = explicit.mass_scaling_target_step if scheme == "explicit" else 1.0
+    out = {"mass_scaling": f, "kinetic_limit": explicit.mass_scaling_kinetic_limit if max(f, k) > 1.0 else None,
+           "peak_chip_kinetic_ratio": c.inertia_peak_ratio, "peak_travel_mm": c.inertia_peak_travel_mm,
+           "peak_chip_kinetic_mJ": c.inertia_peak_chip_ke_mJ, "peak_internal_mJ": c.inertia_peak_internal_mJ}
+    if k > 1.0:
+        # variable mass scaling: how much was added, where, and what its inertia took
+        out["variable"] = {"target_step": k, "force_limit": explicit.mass_scaling_force_limit,
+                           "peak_added_inertia_ratio": c.added_inertia_peak_ratio,
+                           "peak_added_inertia_travel_mm": c.added_inertia_peak_travel_mm,
+                           "peak_added_fraction": c.added_mass_peak_fraction,
+                           "last_mesh": c.added_mass}
+    return out
 
 
 def summary(run, status: str) -> dict:

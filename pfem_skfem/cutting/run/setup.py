@@ -16,6 +16,7 @@ import numpy as np
 
 from ...contact import SelfContact, Tool, ToolContact
 from ...fem import Dirichlet, Problem, State, ThermalDirichlet
+from ...integrators.mass_scaling import added_mass_report, target_step_factors
 from ...integrators.subcycling import SubcycledExplicitIntegrator
 from ...integrators import (ExplicitIntegrator, ImplicitIntegrator, NewtonOptions, StableStep,
                             TimeIntegrator, stable_time_step)
@@ -109,6 +110,9 @@ class MeshObjects:
     boundary: np.ndarray
     integrator: TimeIntegrator
     stable: StableStep | None = None
+    #: variable mass scaling's :func:`~pfem_skfem.integrators.mass_scaling.added_mass_report` of
+    #: this mesh (None without it)
+    added_mass: dict | None = None
 
 
 def build_mesh_objects(scene: Scene, material: JohnsonCook, state: State, triangles: np.ndarray,
@@ -145,7 +149,15 @@ def build_mesh_objects(scene: Scene, material: JohnsonCook, state: State, triang
     assembly = scene.scheme.assembly
     if scene.scheme.name == "explicit":
         ex = scene.explicit
-        f = ex.mass_scaling
+        f, report = ex.mass_scaling, None
+        if ex.mass_scaling_target_step > 1.0:
+            # variable mass scaling (integrators/mass_scaling.py), on top of a uniform factor
+            f = ex.mass_scaling * target_step_factors(problem, x, ex.mass_scaling_target_step, ex.cfl)
+            tip = tool0.position(state.t).lowest_point
+            radius = max(5.0 * d.h_min, 2.0 * tool0.radius)
+            report = added_mass_report(problem, problem.reference_volumes(state), f / ex.mass_scaling, x,
+                                       lambda c: np.hypot(c[:, 0] - tip[0], c[:, 1] - tip[1]) <= radius)
+            report["near_tool_radius_mm"] = radius
         est = stable_time_step(problem, x, cfl=ex.cfl, rule=ex.time_step_rule, mass_scaling=f)
         # Belytschko's balance is judged against the energy of the whole run (the tool's work
         # so far), not against the few steps of work on this mesh
@@ -157,7 +169,7 @@ def build_mesh_objects(scene: Scene, material: JohnsonCook, state: State, triang
         else:
             integrator = ExplicitIntegrator(problem, state, est.used, contact=timed,
                                             energy_scale_floor=tool_work_mJ, assembly=assembly, mass_scaling=f)
-        return MeshObjects(problem, boundary, integrator, est)
+        return MeshObjects(problem, boundary, integrator, est, report)
     imp = scene.implicit
     opts = NewtonOptions(tol=imp.tolerance, correction_tol=imp.correction_tolerance,
                          reuse_factorization=imp.reuse_factorization, krylov=imp.krylov,

@@ -46,6 +46,11 @@ def check_formulation(scene: "Scene", scheme: str) -> None:
     if scene.explicit.subcycling and scheme == "implicit":
         raise SceneError("[explicit] subcycling = true applies to the explicit scheme only: the "
                          "implicit scheme's step is not limited by the smallest element")
+    k = scene.explicit.mass_scaling_target_step
+    if k != 1.0 and scheme == "implicit":
+        raise SceneError(f"[explicit] mass_scaling_target_step = {k!r} applies to the explicit "
+                         f"scheme only: the implicit scheme must run with 1 (its step is not "
+                         f"limited by the smallest element)")
     if f != 1.0 and scheme == "implicit":
         raise SceneError(f"[explicit] mass_scaling = {f!r} applies to the explicit scheme only: the "
                          f"implicit scheme must run with mass_scaling = 1 (its step is not limited "
@@ -163,6 +168,15 @@ def scene_warnings(scene: "Scene") -> list[str]:
                    "classes departs from the single-step result (tests/test_subcycling.py "
                    "measures it on a refined block), and its forces on a cut are not yet "
                    "measured against the single-step ones")
+    if ex.mass_scaling_target_step > 1.0 and scene.scheme.name == "explicit":
+        k = ex.mass_scaling_target_step
+        out.append(f"[explicit] mass_scaling_target_step = {k:g}: the smallest elements, at the "
+                   f"tool tip, carry up to {k * k:g} times their physical mass; the run stops when "
+                   f"the added mass's inertial force exceeds [explicit] mass_scaling_force_limit = "
+                   f"{ex.mass_scaling_force_limit:g} of the cutting force or the chip's kinetic "
+                   f"energy [explicit] mass_scaling_kinetic_limit = "
+                   f"{ex.mass_scaling_kinetic_limit:g} of the internal energy; summary.json reports "
+                   f"the added mass and where it went")
     if ex.mass_scaling > 1.0 and scene.scheme.name == "explicit":
         out.append(f"[explicit] mass_scaling = {ex.mass_scaling:g}: the chip carries "
                    f"{ex.mass_scaling:g} times its physical inertia (the paper did not scale the "

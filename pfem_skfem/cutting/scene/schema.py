@@ -220,6 +220,21 @@ SCHEMA: dict[str, dict[str, Key]] = {
                                           doc="with mass_scaling > 1, the run stops when the chip's "
                                               "kinetic energy exceeds this fraction of the internal "
                                               "energy (tool work less kinetic energy)"),
+        # variable mass scaling (integrators/mass_scaling.py): the density of each element whose
+        # stable step is below k times the mesh's smallest is scaled up to reach it, the others
+        # untouched; the step grows by up to k. The added mass sits in the elements below the
+        # target: the tip's refinement and, where the cut layer is uniform, the cut layer, where
+        # the forces form: guarded by the chip's kinetic energy (above) and by the added mass's
+        # inertial force against the tool force (below)
+        "mass_scaling_target_step": Key(float, 1.0, 1.0, 100.0,
+                                        doc="variable mass scaling: every element's stable step "
+                                            "lifted to at least k times the mesh's smallest by "
+                                            "scaling its density (1 = none; explicit only)"),
+        "mass_scaling_force_limit": Key(float, 0.01, 0.0, 1.0, lo_open=True,
+                                        doc="with mass_scaling_target_step > 1, the run stops when "
+                                            "the added mass's inertial force Σ Δm |a| exceeds this "
+                                            "fraction of the cutting force (checked once the tool "
+                                            "has travelled one depth of cut)"),
         # multi-time-step integration (integrators/subcycling.py): elements in classes of step
         # dt*2^k, each updated at its own step; nodal_pressure or irreducible only (the mixed
         # element's pressure solve couples every node each step). Off: the single-step scheme,
