@@ -136,6 +136,9 @@ def page(res: dict, quick: bool) -> str:
     ok = [r["peak_q"] for r in ex if not r["changed"]]
     bad = [r["peak_q"] for r in ex if r["changed"]]
     base, imp = res["rows"][0], res["rows"][-1]
+    by_q = sorted(ex, key=lambda r: r["peak_q"])
+    worst = [max(abs(r["dFc_pct"]), abs(r["dFf_pct"])) for r in by_q]
+    ordered = all(b >= a for a, b in zip(worst, worst[1:]))
     lines += [
         "",
         f"The implicit run's distance from k = 1: F_c {100 * (imp['Fc'] - base['Fc']) / base['Fc']:+.2f} %, "
@@ -144,10 +147,15 @@ def page(res: dict, quick: bool) -> str:
         (f"The largest q of a run that changed no force: {max(ok):.4f}" if ok else
          "Every scaled run changed a force") + "; " +
         (f"the smallest q of one that did: {min(bad):.4f}." if bad else "no scaled run changed a force."),
-        f"The default `[explicit] mass_scaling_force_limit` is {limit:g}: q bounds the share of the "
-        "tool force spent on the added mass (a sum of magnitudes: no cancellation assumed), so the "
-        "limit is the force error a user accepts from it, set at half the 2 % of the trade study "
-        "(`speed_accuracy.md`), not fitted to these rows.",
+        ("The force changes are ordered by q (each larger q, a larger largest |ΔF|)." if ordered else
+         "The force changes are not ordered by q: a larger q does not come with a larger change, so "
+         "what the runs differ by is the remeshing's and the window's noise, not the added mass, "
+         "up to the largest q measured here."),
+        f"The default `[explicit] mass_scaling_force_limit` is {limit:g}: q is the share of the tool "
+        "force that the added mass's mean inertia takes, so the limit is the force error a user "
+        "accepts from it, set at half the 2 % of the trade study (`speed_accuracy.md`), not fitted "
+        "to these rows; on this cut it would stop " +
+        (", ".join(f"k = {r['target_step']:g}" for r in ex if r["peak_q"] > limit) or "no run") + ".",
     ]
     return "\n".join(lines) + "\n"
 
