@@ -49,8 +49,12 @@ KNOBS = {
     "cfl": ("explicit CFL", min, {"explicit": 0.8}),
     "every_mm": ("remesh every (mm)", min, {"explicit": 0.002, "implicit": 0.002}),
     "formulation": ("formulation", lambda values: "mixed", {"explicit": "mixed", "implicit": "mixed"}),
+    # variable mass scaling's target step k, on the mesh level h_min 0.004 mm (issue 28 item 3)
+    "mass_scaling_target_step": ("variable mass scaling k (h_min 0.004 mm)", min, {"explicit": 1.0}),
 }
 BASE_LEVEL = 0.008
+#: knobs turned on another mesh level than BASE_LEVEL: their base row is that level's case
+KNOB_LEVEL = {"mass_scaling_target_step": 0.004}
 OUTPUTS = (("Fc_N_per_mm", "F_c"), ("Ff_N_per_mm", "F_f"))
 _NAME = re.compile(r"^(?P<scene>.+?)_(?P<scheme>explicit|implicit)_(?P<knob>[a-z_]+)-(?P<value>.+)$")
 
@@ -112,9 +116,11 @@ def cases(rows: list[dict]) -> list[dict]:
              "cpu_s_per_mm": (r.get("cpu_s") or math.nan) / travel,
              "wall_s_per_mm": (r.get("wall_s") or math.nan) / travel, "steps": r.get("steps")}
         out.append(c)
-        if c["knob"] == "h_min_mm" and math.isclose(float(c["value"]), BASE_LEVEL, rel_tol=1e-6):
+        if c["knob"] == "h_min_mm":
             for knob, (_, _, defaults) in KNOBS.items():
-                if knob != "h_min_mm" and c["scheme"] in defaults:
+                level = KNOB_LEVEL.get(knob, BASE_LEVEL)
+                if (knob != "h_min_mm" and c["scheme"] in defaults
+                        and math.isclose(float(c["value"]), level, rel_tol=1e-6)):
                     out.append({**c, "knob": knob, "value": defaults[c["scheme"]], "base": True})
     return out
 
@@ -204,7 +210,7 @@ def figure(es: list[dict], path: Path) -> None:
 
     fig, axes = plt.subplots(1, 2, figsize=(9, 3.6), dpi=90)
     colors = {"explicit": "tab:red", "implicit": "tab:blue"}
-    markers = dict(zip(KNOBS, "osD^vx"))
+    markers = dict(zip(KNOBS, "osD^vx*"))
     for ax, (_, name) in zip(axes, OUTPUTS):
         for scheme in ("explicit", "implicit"):
             for knob in KNOBS:
