@@ -345,7 +345,9 @@ def page(es: list[dict], ref: dict, tol: float, source: str, counts: tuple[int, 
         P += ["", f"## {scheme.capitalize()}", "",
               "| knob | value | F_c (N/mm) | error | knob's own | F_f (N/mm) | error | knob's own | CPU s/mm | steps |",
               "|---|---|---|---|---|---|---|---|---|---|"]
-        for e in sorted(rows, key=lambda e: (list(KNOBS).index(e["knob"]), str(e["value"]))):
+        for e in sorted(rows, key=lambda e: (list(KNOBS).index(e["knob"]),
+                                                  (0, float(e["value"]), "") if isinstance(e["value"], (int, float))
+                                                  else (1, 0.0, str(e["value"])))):
             base = " (base)" if e.get("base") else ""
             P.append(f"| {KNOBS[e['knob']][0]} | {e['value']}{base} | {num(e['Fc_N_per_mm'])} | {pct(e['err_F_c'])} | "
                      f"{pct(e['knob_err_F_c'])} | {num(e['Ff_N_per_mm'])} | {pct(e['err_F_f'])} | "
