@@ -62,6 +62,19 @@ def validation_script(name: str):
 
 
 # ---------------------------------------------------------------------------------- distorted mesh
+def grid_mesh(xs, ys):
+    """Delaunay triangles of the tensor grid ``xs`` × ``ys`` (mm), counter-clockwise: (points, triangles)."""
+    from scipy.spatial import Delaunay
+
+    X, Y = np.meshgrid(xs, ys)
+    pts = np.stack([X.ravel(), Y.ravel()], 1)
+    tri = Delaunay(pts).simplices
+    a = pts[tri]
+    d = (a[:, 1, 0] - a[:, 0, 0]) * (a[:, 2, 1] - a[:, 0, 1]) - (a[:, 2, 0] - a[:, 0, 0]) * (a[:, 1, 1] - a[:, 0, 1])
+    tri[d < 0] = tri[d < 0][:, [0, 2, 1]]
+    return pts, np.ascontiguousarray(tri)
+
+
 def distorted_points(nx: int = 8, ny: int = 5, amplitude: float = 0.06, seed: int = 3):
     """(points (n, 2), triangles (m, 3)) of the 2 × 1 rectangle, ``nx`` × ``ny`` cells with
     alternating diagonals, interior nodes moved at random by up to ``amplitude`` (mm)."""

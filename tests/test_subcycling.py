@@ -4,7 +4,7 @@ energy balance), and the single-class limit. Elastic steel, the nodal-pressure e
 
 import numpy as np
 import pytest
-from scipy.spatial import Delaunay
+from conftest import grid_mesh
 
 from pfem_skfem.fem import Dirichlet, Problem, State
 from pfem_skfem.integrators import ExplicitIntegrator, stable_time_step
@@ -16,14 +16,7 @@ ELASTIC = AISI_4340.replace(A=1e9, B=0.0, C=0.0)
 C_D = np.sqrt((ELASTIC.kappa + 4 * ELASTIC.mu / 3) / ELASTIC.density)   # mm/s
 
 
-def _mesh(xs, ys):
-    X, Y = np.meshgrid(xs, ys)
-    pts = np.stack([X.ravel(), Y.ravel()], 1)
-    tri = Delaunay(pts).simplices
-    a = pts[tri]
-    d = (a[:, 1, 0] - a[:, 0, 0]) * (a[:, 2, 1] - a[:, 0, 1]) - (a[:, 2, 0] - a[:, 0, 0]) * (a[:, 1, 1] - a[:, 0, 1])
-    tri[d < 0] = tri[d < 0][:, [0, 2, 1]]
-    return pts, np.ascontiguousarray(tri)
+_mesh = grid_mesh
 
 
 DX = 0.25   # mm, the coarse spacing

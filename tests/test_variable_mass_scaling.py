@@ -6,7 +6,7 @@ bit for bit. Elastic steel strip with a patch 4× finer in x, mixed and nodal-pr
 
 import numpy as np
 import pytest
-from scipy.spatial import Delaunay
+from conftest import grid_mesh
 
 from pfem_skfem.fem import Dirichlet, Problem, State, lumped_mass
 from pfem_skfem.integrators import ExplicitIntegrator, NumericalFailure, stable_time_step
@@ -19,14 +19,9 @@ DX = 0.25
 
 
 def _strip():
+    """10 × 0.5 mm strip, spacing 0.25 mm with a patch 4× finer in x on [2, 3] mm."""
     xs = np.concatenate([np.arange(0, 2.0, DX), np.arange(2.0, 3.0, DX / 4), np.arange(3.0, 10.0 + 1e-9, DX)])
-    X, Y = np.meshgrid(xs, np.array([0.0, 0.25, 0.5]))
-    pts = np.stack([X.ravel(), Y.ravel()], 1)
-    tri = Delaunay(pts).simplices
-    a = pts[tri]
-    d = (a[:, 1, 0] - a[:, 0, 0]) * (a[:, 2, 1] - a[:, 0, 1]) - (a[:, 2, 0] - a[:, 0, 0]) * (a[:, 1, 1] - a[:, 0, 1])
-    tri[d < 0] = tri[d < 0][:, [0, 2, 1]]
-    return pts, np.ascontiguousarray(tri)
+    return grid_mesh(xs, np.array([0.0, 0.25, 0.5]))
 
 
 def _problem(pts, tri, formulation="mixed", v0=100.0, body_force=(0.0, 0.0)):
