@@ -100,12 +100,19 @@ def relative_deformation_gradient(grads_n, x_new, t):
     ne = t.shape[0]
     f = np.zeros((ne, 2, 2))
     for e in range(ne):
-        for a in range(3):
-            node = t[e, a]
-            for i in range(2):
-                for j in range(2):
-                    f[e, i, j] += x_new[node, i] * grads_n[e, a, j]
+        _gradient_add(grads_n, x_new, t, e, f)
     return f
+
+
+@numba.njit(cache=True, inline="always")
+def _gradient_add(grads, x, t, e, out):
+    """out[e] += Σ_a x_a ⊗ ∂N_a (element e's deformation gradient on the configuration of
+    ``grads``), the one place that sum is written."""
+    for a in range(3):
+        node = t[e, a]
+        for i in range(2):
+            for j in range(2):
+                out[e, i, j] += x[node, i] * grads[e, a, j]
 
 
 @numba.njit(cache=True)
@@ -121,11 +128,7 @@ def step_deformation_gradients(grads_X, x_new, t, F_n_inv):
     f = np.empty((ne, 2, 2))
     bad = 0
     for e in range(ne):
-        for a in range(3):
-            node = t[e, a]
-            for i in range(2):
-                for j in range(2):
-                    F[e, i, j] += x_new[node, i] * grads_X[e, a, j]
+        _gradient_add(grads_X, x_new, t, e, F)
         if not (F[e, 0, 0] * F[e, 1, 1] - F[e, 0, 1] * F[e, 1, 0] > 0.0):
             bad += 1
         for i in range(2):
