@@ -51,10 +51,12 @@ KNOBS = {
     "formulation": ("formulation", lambda values: "mixed", {"explicit": "mixed", "implicit": "mixed"}),
     # variable mass scaling's target step k, on the mesh level h_min 0.004 mm (issue 28 item 3)
     "mass_scaling_target_step": ("variable mass scaling k (h_min 0.004 mm)", min, {"explicit": 1.0}),
+    # uniform mass scaling f on the same level, beside it
+    "mass_scaling": ("uniform mass scaling f (h_min 0.004 mm)", min, {"explicit": 1.0}),
 }
 BASE_LEVEL = 0.008
 #: knobs turned on another mesh level than BASE_LEVEL: their base row is that level's case
-KNOB_LEVEL = {"mass_scaling_target_step": 0.004}
+KNOB_LEVEL = {"mass_scaling_target_step": 0.004, "mass_scaling": 0.004}
 OUTPUTS = (("Fc_N_per_mm", "F_c"), ("Ff_N_per_mm", "F_f"))
 _NAME = re.compile(r"^(?P<scene>.+?)_(?P<scheme>explicit|implicit)_(?P<knob>[a-z_]+)-(?P<value>.+)$")
 
@@ -210,7 +212,7 @@ def figure(es: list[dict], path: Path) -> None:
 
     fig, axes = plt.subplots(1, 2, figsize=(9, 3.6), dpi=90)
     colors = {"explicit": "tab:red", "implicit": "tab:blue"}
-    markers = dict(zip(KNOBS, "osD^vx*"))
+    markers = dict(zip(KNOBS, "osD^vx*P"))
     for ax, (_, name) in zip(axes, OUTPUTS):
         for scheme in ("explicit", "implicit"):
             for knob in KNOBS:
