@@ -319,8 +319,54 @@ def converged_lines(path: Path) -> list[str]:
     return out + [""]
 
 
+def slow_lines(best_csv: Path, converged_csv: Path, best10: dict | None) -> list[str]:
+    """The section of the cheapest explicit 10 m/s setting run at 1 m/s
+    (``validation/studies/best_setting_1.toml``, its table ``best_csv``), judged against the 1 m/s
+    converged values of ``converged_csv`` (``converged_reference.py``'s table, study
+    ``mesh_convergence_1``, explicit: the extrapolation where one is claimed, else every level's
+    range); empty without both tables."""
+    if not (best_csv.is_file() and converged_csv.is_file()):
+        return []
+    with open(best_csv, newline="") as fh:
+        runs = [r for r in csv.DictReader(fh) if r.get("state") == "done"]
+    with open(converged_csv, newline="") as fh:
+        conv = [r for r in csv.DictReader(fh) if r["study"] == "mesh_convergence_1" and r["scheme"] == "explicit"]
+    if not runs or not conv:
+        return []
+    P = ["## At 1 m/s: the cheapest explicit 10 m/s setting", "",
+         "The setting above run at 1 m/s over the travel and window of the 1 m/s mesh-convergence study "
+         "(`pfem-skfem study validation/studies/best_setting_1.toml`; 0.5 mm, window 0.25–0.5 mm), beside that "
+         "study's explicit levels (`converged_reference.md`, 1 m/s).", "",
+         "| case | output | value (N/mm) | 1 m/s converged (explicit) | error | CPU s/mm | steps |",
+         "|---|---|---|---|---|---|---|"]
+    for r in runs:
+        travel = float(r["travel_mm"])
+        for key, name in OUTPUTS:
+            rows = [c for c in conv if c["output"] == key and c["value"]]
+            ext = next((float(c["extrapolated"]) for c in rows if c.get("extrapolated")), None)
+            vals = [float(c["value"]) for c in rows]
+            v = float(r[key])
+            if ext is not None:
+                ref_txt, err = f"{ext:.1f} (extrapolated)", f"{100 * (v - ext) / ext:+.2f} %"
+            else:
+                lo, hi = min(vals), max(vals)
+                ref_txt = f"{lo:.1f}–{hi:.1f} (levels; none extrapolated)"
+                err = (f"{100 * (v - hi) / hi:+.2f} % above the highest" if v > hi else
+                       f"{100 * (v - lo) / lo:+.2f} % below the lowest" if v < lo else "within the levels")
+            P.append(f"| `{r['case']}` | {name} | {v:.1f} | {ref_txt} | {err} | "
+                     f"{float(r['cpu_s']) / travel:.0f} | {r['steps']} |")
+    if best10 is not None:
+        r = runs[0]
+        P += ["", f"At 10 m/s the same setting costs {best10['cpu_s_per_mm']:.0f} s of CPU per mm; at 1 m/s "
+              f"{float(r['cpu_s']) / float(r['travel_mm']):.0f} s, for "
+              f"{float(r['steps']) / float(r['travel_mm']):.0f} steps per mm (the explicit step does not grow "
+              "with the slower tool, the remeshing per mm stays the same)."]
+    return P + [""]
+
+
 def page(es: list[dict], ref: dict, tol: float, source: str, counts: tuple[int, int] | None = None,
-         repeat: list[str] | None = None, converged: list[str] | None = None) -> str:
+         repeat: list[str] | None = None, converged: list[str] | None = None,
+         slow: list[str] | None = None) -> str:
     pct = lambda v: "–" if v is None else f"{100 * v:+.2f} %"  # noqa: E731
     num = lambda v, d=1: "–" if v is None or (isinstance(v, float) and not math.isfinite(v)) else f"{v:.{d}f}"  # noqa: E731
     P = ["# Speed against accuracy: the 10 m/s cut", "",
@@ -369,6 +415,8 @@ def page(es: list[dict], ref: dict, tol: float, source: str, counts: tuple[int, 
                      f"F_f {pct(best['err_F_f'])}, {best['cpu_s_per_mm']:.0f} s of CPU per mm "
                      f"({best['cpu_s_per_mm'] / PEER_S_PER_MM:.1f}× the peer's {PEER_S_PER_MM:g} s/mm)"))
     P += ["", f"The peer: {PEER}."]
+    if slow:
+        P += [""] + slow
     P += ["", "![Pareto](figures/speed_accuracy_pareto.png)", ""]
     if repeat:
         P += repeat
@@ -384,6 +432,9 @@ def main(argv=None) -> int:
     ap.add_argument("--converged", metavar="CSV", default=str(RESULTS / "converged_reference.csv"),
                     help="the converged references of the paper's cuts (converged_reference.py's table; "
                          "default %(default)s)")
+    ap.add_argument("--best-slow", metavar="CSV", default=str(RESULTS / "studies" / "best_setting_1.csv"),
+                    help="the cheapest explicit setting run at 1 m/s (validation/studies/best_setting_1.toml's "
+                         "table; default %(default)s): adds its section")
     ap.add_argument("--previous", metavar="STUDY",
                     help="the same study run before (folder or results.csv): adds the repeatability table")
     args = ap.parse_args(argv)
@@ -394,8 +445,9 @@ def main(argv=None) -> int:
     counts = (sum(r.get("state") == "done" for r in rows), len(rows))
     repeat = (repeatability_lines(repeatability(rows, read_rows(args.previous)), args.previous)
               if args.previous else None)
+    slow = slow_lines(Path(args.best_slow), Path(args.converged), cheapest_within(es, "explicit", args.tolerance / 100.0))
     text = page(es, ref, args.tolerance / 100.0, args.study + (f" --previous {args.previous}" if args.previous else ""),
-                counts, repeat, converged_lines(Path(args.converged)))
+                counts, repeat, converged_lines(Path(args.converged)), slow)
     if not args.no_write:
         out = Path(args.out_dir)
         figure(es, out / "figures" / "speed_accuracy_pareto.png")
