@@ -308,6 +308,27 @@ def _grid(n):
     return int(math.ceil(n / cols)), cols
 
 
+def draw_field(ax, tri, values, loc: str, cmap: str, clim):
+    """One field on a matplotlib Triangulation ``tri``: Gouraud-shaded at the nodes (``loc``
+    "point") or flat per element ("cell"), colours fixed to ``clim``; returns the mappable."""
+    kw = dict(cmap=cmap, vmin=clim[0], vmax=clim[1])
+    if loc == "point":
+        return ax.tripcolor(tri, values, shading="gouraud", **kw)
+    return ax.tripcolor(tri, facecolors=values, **kw)
+
+
+def cut_axes(ax, box, outline=None, *, lw: float = 1.2) -> None:
+    """The axes of a picture of the cut: the tool's ``outline`` (n, 2) filled grey on top, the
+    window ``box`` (x0, x1, y0, y1) in mm at equal scale, the axis labels."""
+    if outline is not None:
+        ax.fill(outline[:, 0], outline[:, 1], facecolor="lightgray", edgecolor="black", lw=lw)
+    ax.set_xlim(box[0], box[1])
+    ax.set_ylim(box[2], box[3])
+    ax.set_aspect("equal")
+    ax.set_xlabel("x [mm]")
+    ax.set_ylabel("y [mm]")
+
+
 def _plot_fields_pyvista(points, triangles, panels, outline, box, png_path, title, panel_size):
     import contextlib
 
@@ -381,13 +402,8 @@ def _plot_fields_matplotlib(points, triangles, panels, outline, box, png_path, t
     bar = _scale_length(box[1] - box[0])
     for k, pan in enumerate(panels):
         ax = axes[k // cols, k % cols]
-        kw = dict(cmap=pan["cmap"], vmin=pan["clim"][0], vmax=pan["clim"][1])
-        if pan["loc"] == "point":
-            im = ax.tripcolor(tri, pan["values"], shading="gouraud", **kw)
-        else:
-            im = ax.tripcolor(tri, facecolors=pan["values"], **kw)
-        if outline is not None:
-            ax.fill(outline[:, 0], outline[:, 1], facecolor="lightgray", edgecolor="black", lw=1.5)
+        im = draw_field(ax, tri, pan["values"], pan["loc"], pan["cmap"], pan["clim"])
+        cut_axes(ax, box, outline, lw=1.5)
         # the title is the bar's label, beside the ticks (rotated), so the two never overlap
         # arrows where a signed field's percentile range clips its extremes
         beyond = (pan["name"] in DIVERGING and pan["vmin"] < pan["clim"][0],
@@ -396,11 +412,6 @@ def _plot_fields_matplotlib(points, triangles, panels, outline, box, png_path, t
         cb = fig.colorbar(im, ax=ax, shrink=0.9, pad=0.02, extend=extend)
         cb.set_label(f"{pan['label']} [{pan['unit']}]")
         cb.formatter.set_powerlimits((-3, 4))
-        ax.set_xlim(box[0], box[1])
-        ax.set_ylim(box[2], box[3])
-        ax.set_aspect("equal")
-        ax.set_xlabel("x [mm]")
-        ax.set_ylabel("y [mm]")
         ax.add_artist(AnchoredSizeBar(ax.transData, bar, f"{bar:g} mm", "lower left", pad=0.4,
                                       frameon=True, size_vertical=0.004 * (box[3] - box[2])))
         ax.set_title(_extremes(pan), fontsize=9)
@@ -437,14 +448,7 @@ def plot_mesh(points, triangles, png_path, tool=None, zoom=None, *, title=None):
     w, h = box[1] - box[0], box[3] - box[2]
     fig, ax = plt.subplots(figsize=(8, max(2.5, min(8, 8 * h / w))), dpi=120)
     ax.triplot(points[:, 0], points[:, 1], triangles, color="k", lw=0.3)
-    if tool is not None:
-        o = np.asarray(tool.outline())
-        ax.fill(o[:, 0], o[:, 1], facecolor="lightgray", edgecolor="black", lw=1.2)
-    ax.set_xlim(box[0], box[1])
-    ax.set_ylim(box[2], box[3])
-    ax.set_aspect("equal")
-    ax.set_xlabel("x [mm]")
-    ax.set_ylabel("y [mm]")
+    cut_axes(ax, box, None if tool is None else np.asarray(tool.outline()))
     ax.set_title(title or f"{len(points)} particles, {len(triangles)} elements")
     fig.tight_layout()
     fig.savefig(png_path)

@@ -19,7 +19,7 @@ import numpy as np
 
 from ...io import FIELDS, read_frame
 from ...io.vtk import read_vtu_mesh
-from ...io.plots import DIVERGING, cutting_zone
+from ...io.plots import DIVERGING, cut_axes, cutting_zone, draw_field
 from ..run.folder import lock_run_folder
 from .replot import _check_against_checkpoint, frame_files
 
@@ -168,19 +168,8 @@ def chip_animation(run_dir, field: str = "temperature", *, fps: float = 8.0, dpi
     def draw(k):
         t, travel, points, tri, values, loc, outline = frames[k]
         ax.clear()
-        mesh = Triangulation(points[:, 0], points[:, 1], tri)
-        kw = dict(cmap=cmap, vmin=clim[0], vmax=clim[1])
-        if loc == "point":
-            ax.tripcolor(mesh, values, shading="gouraud", **kw)
-        else:
-            ax.tripcolor(mesh, facecolors=values, **kw)
-        if outline is not None:
-            ax.fill(outline[:, 0], outline[:, 1], facecolor="lightgray", edgecolor="black", lw=1.2)
-        ax.set_xlim(box[0], box[1])
-        ax.set_ylim(box[2], box[3])
-        ax.set_aspect("equal")
-        ax.set_xlabel("x [mm]")
-        ax.set_ylabel("y [mm]")
+        draw_field(ax, Triangulation(points[:, 0], points[:, 1], tri), values, loc, cmap, clim)
+        cut_axes(ax, box, outline)
         ax.set_title(f"{run.name}: t = {t:.4g} s, travel {travel:.4g} mm "
                      f"(frame {k + 1} of {len(frames)})", fontsize=9)
         return ()
