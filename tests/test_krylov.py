@@ -83,3 +83,15 @@ def test_zero_right_hand_side_and_bad_arguments():
         gmres_right(A.__matmul__, _identity, b, 0.0, 5)
     with pytest.raises(ValueError, match="maxiter must be"):
         gmres_right(A.__matmul__, _identity, b, 1e-6, 0)
+
+
+def test_solve_on_factors_accepts_only_what_meets_the_tolerance():
+    from pfem_skfem.fem.krylov import solve_on_factors
+    A, b = _nonsymmetric()
+    rng = np.random.default_rng(5)
+    near = spla.splu((A + sp.diags(0.05 * rng.normal(size=A.shape[0]))).tocsc())
+    x, k = solve_on_factors(A, b, near.solve, 1e-8, 30)
+    assert x is not None and np.linalg.norm(A @ x - b) <= 1e-8 * np.linalg.norm(b) and k > 1
+    # too few iterations for the tolerance: refused (the caller factorizes)
+    x, k = solve_on_factors(A, b, _identity, 1e-12, 3)
+    assert x is None and k == 3

@@ -32,7 +32,7 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from .krylov import gmres_right
+from .krylov import solve_on_factors
 
 __all__ = ["pardiso_available", "resolve_solver", "PatternSolver"]
 
@@ -161,17 +161,11 @@ class PatternSolver:
         an earlier, nearby matrix): (x, iterations), x None if there is no factorization or GMRES
         did not reach ‖b − A x‖ ≤ ``rtol`` ‖b‖ within ``maxiter`` iterations (one cycle, no
         restart). Each iteration costs a product with ``A`` and a solve with the old factors,
-        no factorization (:func:`.krylov.gmres_right`).
+        no factorization (:func:`.krylov.solve_on_factors`).
         """
         if self._again is None:
             return None, 0
-        b = np.ascontiguousarray(b, dtype=float)
-        x, k, _ = gmres_right(A.__matmul__, self._again, b, rtol, maxiter)
-        # the Givens estimate is the true residual in exact arithmetic; checked with one product,
-        # as the direct solves are by their backward error
-        if not np.all(np.isfinite(x)) or not (np.linalg.norm(A @ x - b) <= rtol * np.linalg.norm(b)):
-            return None, k
-        return x, k
+        return solve_on_factors(A, b, self._again, rtol, maxiter)
 
     def _same_structure(self, A) -> bool:
         p = self.pattern

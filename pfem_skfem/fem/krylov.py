@@ -27,7 +27,7 @@ from typing import Callable
 
 import numpy as np
 
-__all__ = ["gmres_right"]
+__all__ = ["gmres_right", "solve_on_factors"]
 
 
 def gmres_right(matvec: Callable[[np.ndarray], np.ndarray], psolve: Callable[[np.ndarray], np.ndarray],
@@ -111,3 +111,17 @@ def gmres_right(matvec: Callable[[np.ndarray], np.ndarray], psolve: Callable[[np
         return np.zeros(n), 0, 1.0
     y = np.linalg.solve(np.triu(H[:j, :j]), g[:j]) if j > 1 else g[:1] / H[0, 0]
     return y @ Z[:j], j, float(res)
+
+
+def solve_on_factors(A, b: np.ndarray, psolve: Callable[[np.ndarray], np.ndarray], rtol: float,
+                     maxiter: int) -> tuple[np.ndarray | None, int]:
+    """``A x = b`` by :func:`gmres_right` preconditioned by the factors of a nearby matrix
+    (``psolve``): (x, iterations), x None where GMRES did not reach ‖b − A x‖ ≤ ``rtol`` ‖b‖ in
+    ``maxiter`` iterations or gave a non-finite x. The Givens estimate is the true residual in
+    exact arithmetic; it is checked with one product, as the direct solves are by their backward
+    error (the caller then factorizes ``A``)."""
+    b = np.ascontiguousarray(b, dtype=float)
+    x, k, _ = gmres_right(A.__matmul__, psolve, b, rtol, maxiter)
+    if not np.all(np.isfinite(x)) or not (np.linalg.norm(A @ x - b) <= rtol * np.linalg.norm(b)):
+        return None, k
+    return x, k

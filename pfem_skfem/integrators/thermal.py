@@ -23,7 +23,7 @@ from skfem import asm
 
 from ..fem import assembly as fast
 from ..fem import forms, kinematics, particle_bases
-from ..fem.krylov import gmres_right
+from ..fem.krylov import solve_on_factors
 from .stable_step import thermal_stable_step
 
 __all__ = ["ASSEMBLIES", "ExplicitHeat", "ImplicitHeat", "check_assembly", "thermal_stable_step"]
@@ -189,11 +189,8 @@ class ImplicitHeat:
             if not 2 <= it <= 3:
                 A = (C + K - Kp).tocsr()[free][:, free].tocsc()
                 if it == 1 and self._forms_lu is not None and self._forms_lu.shape == A.shape:
-                    dT, kk, _ = gmres_right(A.__matmul__, self._forms_lu.solve, -R[free],
-                                            KRYLOV_RTOL, KRYLOV_MAXITER)
+                    dT, kk = solve_on_factors(A, -R[free], self._forms_lu.solve, KRYLOV_RTOL, KRYLOV_MAXITER)
                     self.krylov_iterations += kk
-                    if not np.linalg.norm(A @ dT + R[free]) <= KRYLOV_RTOL * np.linalg.norm(R[free]):
-                        dT = None
                 if dT is None:
                     self.factorizations += 1
                     self._forms_lu = spla.splu(A)
