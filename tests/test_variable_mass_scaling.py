@@ -96,6 +96,9 @@ def test_k_one_is_the_unscaled_scheme_bit_for_bit_and_the_weight_stays_physical(
     dV0 = prob.reference_volumes(s0)
     m_phys = lumped_mass(dV0, tri, ELASTIC.density, pts.shape[0])
     assert c.mass.sum() == pytest.approx(float((ELASTIC.density * f * dV0).sum()), rel=1e-12)
+    # what the guards read: the mass added per node, (f_e − 1) ρ dV₀ over the body; none unscaled
+    assert c.added_mass.sum() == pytest.approx(float(((f - 1.0) * ELASTIC.density * dV0).sum()), rel=1e-12)
+    assert not a.added_mass.any()
     weight = (c.mass[:, None] * c._b_scaled).sum(axis=0)
     assert weight == pytest.approx(m_phys.sum() * np.array(g), rel=1e-12, abs=1e-30)
     with pytest.raises(ValueError, match="mass_scaling must be >= 1"):

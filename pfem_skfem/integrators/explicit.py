@@ -166,9 +166,12 @@ class ExplicitIntegrator(TimeIntegrator):
         if np.ndim(self.mass_scaling) == 0:
             self._b_scaled = np.ascontiguousarray(np.broadcast_to(problem.body_force / self.mass_scaling,
                                                                   (self.nnodes, 2)))
+            #: the lumped mass the scaling added per node, t (the guards of a scaled run read it)
+            self.added_mass = (1.0 - 1.0 / self.mass_scaling) * self.mass
         else:
             m_phys = lumped_mass(self.dV0, t, problem.material.density, self.nnodes)
             self._b_scaled = (m_phys / self.mass)[:, None] * problem.body_force[None, :]
+            self.added_mass = self.mass - m_phys
         self.free = np.ones(2 * self.nnodes, dtype=bool)
         self.dir_dofs = problem.dirichlet_dofs()
         self.free[self.dir_dofs] = False

@@ -38,7 +38,7 @@ import numpy as np
 
 from ...io import ForceLog, VTKSeries, frame_fields, plot_fields, plot_forces, write_summary, write_vtu
 from ...contact import tool_forces
-from ...fem import State, lumped_mass
+from ...fem import State
 from ...integrators import CarriedIncrement, NumericalFailure
 from ...pfem import RemeshCadence
 from . import checkpoint
@@ -230,9 +230,7 @@ class CuttingRun:
             self.c.added_mass = m.added_mass
             self.c.added_mass_peak_fraction = max(self.c.added_mass_peak_fraction,
                                                   m.added_mass["added_fraction"])
-            m_phys = lumped_mass(self.problem.reference_volumes(self.state), self.triangles,
-                                 self.material.density, self.state.x.shape[0])
-            self.added_mass_start = (self.state.t, self.state.v.copy(), self.integrator.mass - m_phys)
+            self.added_mass_start = (self.state.t, self.state.v.copy(), self.integrator.added_mass)
 
     @property
     def travel(self) -> float:
