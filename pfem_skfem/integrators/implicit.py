@@ -36,12 +36,11 @@ import scipy.sparse as sp
 from ..fem import (Problem, State, forms, kinematics, lumped_mass, particle_bases, pressure_matrix,
                    volumetric_load)
 from ..fem import assembly as fast
-from ..material import (ReturnMappingWorkspace, mixed_cauchy, plastic_heat, plastic_power, return_mapping,
-                        spatial_tangent)
+from ..material import ReturnMappingWorkspace, mixed_cauchy, return_mapping, spatial_tangent
 from .base import CarriedIncrement, TimeIntegrator, equal_substeps
 from .failure import NumericalFailure
 from .newton import NewtonOptions, NotConverged, line_search, residual_ratio
-from .thermal import ImplicitHeat, check_assembly
+from .thermal import ImplicitHeat, check_assembly, staggered_heat_step
 
 __all__ = ["ImplicitContact", "NewtonOptions", "ImplicitIntegrator", "evolve"]
 
@@ -557,31 +556,10 @@ class ImplicitIntegrator(TimeIntegrator):
         rm = ev.rm
         T_new, th_it = s.T, 0
         if self.heat is not None:
-            mat = prob.material
-            eta = mat.eta_p
-            rate = rm.eps_p_rate
-            eps = rm.state.eps_p
-            Jn = rm.state.J
-
-            # the source η σ ė/J and its T-slope vanish where ė = 0: the law is evaluated at the
-            # flowing points only (a tenth of the elements in a cut; the same numbers elsewhere)
-            flowing = np.flatnonzero(rate > 0.0)
-            eps_f, rate_f, J_f = eps[flowing], rate[flowing], Jn[flowing]
-
-            def heat_source_of(T_elem):
-                src, slope = np.zeros(rate.shape[0]), np.zeros(rate.shape[0])
-                sig, _, _, dsdT = mat.flow_stress_derivatives(eps_f, rate_f, T_elem[flowing])
-                src[flowing] = plastic_heat(eta, sig, rate_f, J_f)
-                slope[flowing] = plastic_heat(eta, dsdT, rate_f, J_f)
-                return src, slope
             try:
-                T_new, th_it = self.heat.solve(s.T, x, h, heat_source_of)
+                T_new, th_it, heat, power = staggered_heat_step(self.heat, prob.material, rm, s.T, x, h, self.t)
             except RuntimeError as err:
                 raise NotConverged(str(err), [])
-            T_elem = T_new[self.t].mean(axis=1)
-            heat = heat_source_of(T_elem)[0]
-            power = np.zeros(rate.shape[0])
-            power[flowing] = plastic_power(mat.flow_stress(eps_f, rate_f, T_elem[flowing]), rate_f, J_f)
         else:
             heat = rm.heat_source
             power = rm.plastic_power

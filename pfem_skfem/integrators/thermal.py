@@ -24,9 +24,11 @@ from skfem import asm
 from ..fem import assembly as fast
 from ..fem import forms, kinematics, particle_bases
 from ..fem.krylov import solve_on_factors
+from ..material import plastic_heat, plastic_power
 from .stable_step import thermal_stable_step
 
-__all__ = ["ASSEMBLIES", "ExplicitHeat", "ImplicitHeat", "check_assembly", "thermal_stable_step"]
+__all__ = ["ASSEMBLIES", "ExplicitHeat", "ImplicitHeat", "check_assembly", "staggered_heat_step",
+           "thermal_stable_step"]
 
 #: how the integrators evaluate their operators: the compiled kernels (default) or the scikit-fem
 #: forms that define them (slow; for teaching and for checking the kernels)
@@ -259,3 +261,34 @@ class ImplicitHeat:
                 return T, it
         raise RuntimeError(f"thermal Newton did not converge in {self.max_iterations} iterations "
                            f"(last |ΔT| = {np.linalg.norm(dT):.3e} K)")
+
+
+def staggered_heat_step(heat: ImplicitHeat, material, rm, T_n: np.ndarray, x_new: np.ndarray, dt: float,
+                        triangles: np.ndarray) -> tuple[np.ndarray, int, np.ndarray, np.ndarray]:
+    """The heat step of the isothermal split, after a converged mechanical step (docs/physics.md
+    §5): backward Euler on θ with the plastic heat η σ_JC(ēᵖ, ė, θ) ė / J of the step's return
+    mapping ``rm`` at the new temperature (:meth:`ImplicitHeat.solve`), then the heat source and
+    plastic power σ_JC ė / J of the state at θ_{n+1}.
+
+    Returns (θ_{n+1} (nnodes,) K, heat Newton iterations, heat source (nelem,) MPa/s, plastic power
+    (nelem,) MPa/s); raises RuntimeError when the heat Newton does not converge.
+
+    The source and its θ-slope vanish where ė = 0: the law is evaluated at the flowing points only
+    (a tenth of the elements in a cut; the same numbers elsewhere)."""
+    eta = material.eta_p
+    rate, eps, J = rm.eps_p_rate, rm.state.eps_p, rm.state.J
+    flowing = np.flatnonzero(rate > 0.0)
+    eps_f, rate_f, J_f = eps[flowing], rate[flowing], J[flowing]
+
+    def heat_source_of(T_elem):
+        src, slope = np.zeros(rate.shape[0]), np.zeros(rate.shape[0])
+        sig, _, _, dsdT = material.flow_stress_derivatives(eps_f, rate_f, T_elem[flowing])
+        src[flowing] = plastic_heat(eta, sig, rate_f, J_f)
+        slope[flowing] = plastic_heat(eta, dsdT, rate_f, J_f)
+        return src, slope
+
+    T_new, iterations = heat.solve(T_n, x_new, dt, heat_source_of)
+    T_elem = T_new[triangles].mean(axis=1)
+    power = np.zeros(rate.shape[0])
+    power[flowing] = plastic_power(material.flow_stress(eps_f, rate_f, T_elem[flowing]), rate_f, J_f)
+    return T_new, iterations, heat_source_of(T_elem)[0], power
