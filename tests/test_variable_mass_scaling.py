@@ -207,3 +207,22 @@ def test_the_added_inertia_guard_judges_the_mean_force_of_the_added_mass():
     # no time on the mesh yet, or another mesh's start: nothing to judge
     assert inertia_guard.added_inertia_ratio(SimpleNamespace(added_mass_start=(1e-6, v0, np.ones(n))), s) == 0.0
     assert inertia_guard.added_inertia_ratio(SimpleNamespace(added_mass_start=None), s) == 0.0
+
+
+def test_the_added_inertia_guard_stops_a_cut_by_name_past_one_depth_of_cut(tmp_path):
+    """Demo cut (depth 0.1 mm) with k = 4 and a force limit of 1e-9: the guard judges q only from
+    one depth of cut on, then stops the run by name with the state it judged on disk; the peak it
+    recorded is above the limit and was seen at or past 0.1 mm of travel."""
+    import json
+    from pfem_skfem.cutting import CuttingRun, RunFailure
+    out = tmp_path / "stopped"
+    with pytest.raises(RunFailure, match=r"added-mass inertia.*mass_scaling_force_limit = 1e-09"):
+        CuttingRun(_cut(0.15, mass_scaling_target_step=4.0, mass_scaling_force_limit=1e-9), out,
+                   progress=False).run()
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"].startswith("failed: added-mass inertia")
+    var = summary["inertia"]["variable"]
+    assert var["peak_added_inertia_ratio"] > 1e-9 and var["peak_added_inertia_travel_mm"] >= 0.1 - 1e-9
+    assert 0.1 - 1e-9 <= summary["travel_mm"] < 0.15
+    ck = np.load(out / "checkpoint.npz")
+    assert np.all(np.isfinite(ck["x"])) and np.all(np.isfinite(ck["v"]))
