@@ -7,7 +7,7 @@ inertia judged here is
 
     r = KE_chip / E_int,   KE_chip = ½ Σ_chip m_f |v|²,   E_int = W_tool − KE
 
-with m_f = f ρ dV₀/3 per vertex (the scaled lumped mass: the artificial inertia is what is
+with m_f the explicit integrator's lumped mass per vertex, f ρ dV₀/3 (scaled: the artificial inertia is what is
 judged), the chip the particles of :func:`~.chip.chip_particles`, W_tool the tool's work so
 far and KE the kinetic energy of the whole workpiece, so that E_int is the internal energy
 (elastic and plastic work; with friction, frictional heat too) by the energy balance that the
@@ -61,12 +61,11 @@ def chip_kinetic_ratio(run, s: State) -> tuple[float, float, float]:
     """(r, KE_chip, E_int) of state ``s`` on the run's current mesh (module docstring), in
     (1, mJ, mJ); r = 0 without a chip, ∞ for a chip that moves while E_int ≤ 0."""
     sc = run.scene
-    f = sc.explicit.mass_scaling if run.scheme == "explicit" else 1.0
     n = s.x.shape[0]
-    if run.scheme == "explicit" and sc.explicit.mass_scaling_target_step > 1.0:
-        m = run.integrator.mass          # per-element factors: the integrator's own lumped mass
-    else:
-        m = lumped_mass(run.problem.reference_volumes(s), run.triangles, f * run.material.density, n)
+    # the explicit scheme's inertia is its integrator's lumped mass (scaled, uniformly or per
+    # element); the implicit scheme's is the physical one
+    m = (run.integrator.mass if run.scheme == "explicit" else
+         lumped_mass(run.problem.reference_volumes(s), run.triangles, run.material.density, n))
     ke_node = 0.5 * m * np.einsum("ij,ij->i", s.v, s.v)
     chip = chip_particles(s.x, run.x0, sc.workpiece.height_mm, sc.cut.depth_mm)
     ke_chip = float(ke_node[chip].sum())
